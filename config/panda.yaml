@@ -1,0 +1,28 @@
+# dynamics_node parameters for the Franka Emika Panda (example-robot-data 'panda').
+# Start with: ros2 run manip_dynamics dynamics_node --ros-args --params-file <this file>
+# Under a namespace, key the file by the full node name (e.g. /left/dynamics_node:) or /**/dynamics_node:.
+dynamics_node:
+  ros__parameters:
+    # --- model source (read-only; first non-empty wins) ---
+    robot_description: ''              # URDF text
+    urdf_path: ''                      # URDF file path
+    use_robot_description_topic: false # wait for the robot_description topic (transient local)
+    robot_model: panda                 # example-robot-data robot name
+    # --- coordinates and frames (read-only) ---
+    joints: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
+    locked_joint_positions:            # joints not in `joints` are locked here [m]; default: neutral
+      panda_finger_joint1: 0.0
+      panda_finger_joint2: 0.0
+    end_effector_frame: panda_hand     # h_e acts at this frame's origin
+    armature: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # reflected rotor inertia per joint [kg·m^2]
+    command_joints: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
+    # --- runtime-changeable (ros2 param set) ---
+    gravity: [0.0, 0.0, -9.81]         # g0 in the base frame panda_link0 [m/s^2]
+    friction:
+      viscous: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # F_v per joint, >= 0 [N·m·s/rad]
+      coulomb: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # F_s per joint, >= 0 [N·m]
+      sign_epsilon: 0.0                # sign(qd) -> tanh(qd/eps); 0 = exact sign [rad/s]
+    wrench_timeout: 0.5                # a wrench older than this is dropped; 0 = never [s]
+    acceleration_source: zero          # zero | topic (~/reference_acceleration) | differentiate
+    acceleration_filter_cutoff: 50.0   # low-pass cutoff for `differentiate` [Hz]
+    command_excludes_gravity: false    # true: ~/effort_command = tau - g (Franka compensates g)

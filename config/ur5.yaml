@@ -1,0 +1,25 @@
+# dynamics_node parameters for the Universal Robots UR5 (example-robot-data 'ur5').
+# Start with: ros2 run manip_dynamics dynamics_node --ros-args --params-file <this file>
+# Under a namespace, key the file by the full node name (e.g. /right/dynamics_node:) or /**/dynamics_node:.
+dynamics_node:
+  ros__parameters:
+    # --- model source (read-only; first non-empty wins) ---
+    robot_description: ''              # URDF text
+    urdf_path: ''                      # URDF file path
+    use_robot_description_topic: false # wait for the robot_description topic (transient local)
+    robot_model: ur5                   # example-robot-data robot name
+    # --- coordinates and frames (read-only) ---
+    joints: [shoulder_pan_joint, shoulder_lift_joint, elbow_joint, wrist_1_joint, wrist_2_joint, wrist_3_joint]
+    end_effector_frame: tool0          # h_e acts at this frame's origin (the flange)
+    armature: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # reflected rotor inertia per joint [kg·m^2]
+    command_joints: [shoulder_pan_joint, shoulder_lift_joint, elbow_joint, wrist_1_joint, wrist_2_joint, wrist_3_joint]
+    # --- runtime-changeable (ros2 param set) ---
+    gravity: [0.0, 0.0, -9.81]         # g0 in the base frame (URDF root link 'world') [m/s^2]
+    friction:
+      viscous: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # F_v per joint, >= 0 [N·m·s/rad]
+      coulomb: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # F_s per joint, >= 0 [N·m]
+      sign_epsilon: 0.0                # sign(qd) -> tanh(qd/eps); 0 = exact sign [rad/s]
+    wrench_timeout: 0.5                # a wrench older than this is dropped; 0 = never [s]
+    acceleration_source: zero          # zero | topic (~/reference_acceleration) | differentiate
+    acceleration_filter_cutoff: 50.0   # low-pass cutoff for `differentiate` [Hz]
+    command_excludes_gravity: false    # true: ~/effort_command = tau - g (UR compensates g)

@@ -1,0 +1,392 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The seed's equation of motion for one state, computed with Pinocchio.
+
+    tau = B(q) qdd + C(q, qd) qd + F_v qd + F_s sign(qd) + g(q) + J(q)^T h_e
+
+:class:`DynamicsModel` owns one reduced Pinocchio model and one Data object;
+:meth:`DynamicsModel.compute` returns every term for a state as one
+:class:`DynamicsTerms`. Vectors and matrices are in the order of the model's
+``joint_names`` (the caller's choice, not the URDF's), one scalar per joint:
+a continuous joint's position is its angle [rad], converted internally to
+Pinocchio's (cos, sin) pair.
+
+C(q, qd) is Pinocchio's Coriolis matrix, built from the Christoffel symbols
+of the first kind, so that Bdot - 2 C is skew-symmetric. A model is not
+thread-safe: it reuses one Data object, so use one model per thread.
+"""
+
+import numpy as np
+import pinocchio as pin
+
+from manip_dynamics import robot_model
+from manip_dynamics.errors import DimensionError
+from manip_dynamics.errors import InvalidParameterError
+from manip_dynamics.errors import NonFiniteError
+from manip_dynamics.errors import UnknownFrameError
+from manip_dynamics.friction import as_coefficients
+from manip_dynamics.friction import Friction
+from manip_dynamics.wrench import as_wrench
+from manip_dynamics.wrench import rotate_to_base
+
+DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class DynamicsTerms:
+    """Every term of the equation of motion at one state, in joint order.
+
+    Attributes:
+        q: Joint positions [rad or m].
+        qd: Joint velocities [rad/s or m/s].
+        qdd: Joint accelerations used for tau [rad/s^2 or m/s^2].
+        B: Inertia matrix B(q), n x n, symmetric positive definite [kg·m^2].
+        C: Coriolis matrix C(q, qd), n x n (Christoffel symbols) [kg·m^2/s].
+        g: Gravity torques g(q) [N·m].
+        coriolis: C(q, qd) qd [N·m].
+        friction: F_v qd + F_s sign(qd) [N·m].
+        external: J(q)^T h_e [N·m].
+        tau: The total torque of the seed's equation of motion [N·m].
+        kinetic: Kinetic energy T = 1/2 qd^T B qd [J].
+        potential: Potential energy U = -sum_i m_i g0^T p_li [J].
+        h_e: The applied wrench in base axes [N, N·m] (zeros if none).
+        J: End-effector geometric Jacobian in base axes (6 x n, linear rows
+            first) when a wrench was applied, else None.
+    """
+
+    __slots__ = ('q', 'qd', 'qdd', 'B', 'C', 'g', 'coriolis', 'friction', 'external',
+                 'tau', 'kinetic', 'potential', 'h_e', 'J')
+
+    def __init__(self, **terms):
+        for name in self.__slots__:
+            setattr(self, name, terms.get(name))
+
+    def __repr__(self):
+        return f'DynamicsTerms(n={len(self.q)}, tau={np.array2string(self.tau, precision=4)})'
+
+
+class DynamicsModel:
+    """A fixed-base manipulator model with chosen joints as coordinates.
+
+    Build one with :meth:`from_urdf`, :meth:`from_urdf_file` or
+    :meth:`from_robot_name`; they share the keyword arguments of
+    :meth:`from_urdf`.
+    """
+
+    def __init__(self, urdf, source='robot_description', joints=None,
+                 locked_joint_positions=None, gravity=DEFAULT_GRAVITY, armature=None,
+                 end_effector_frame=None):
+        full = robot_model.build_model(urdf, source)
+        chain, tip = robot_model.default_arm_chain(urdf)
+        root, _ = robot_model.parse_urdf_tree(urdf)
+        if joints is None or len(joints) == 0:
+            joints = chain
+            if not joints:
+                raise InvalidParameterError('joints', [], f'{source} has no movable joint')
+        joints = [str(j) for j in joints]
+        self._model = robot_model.reduce_model(full, joints, locked_joint_positions)
+        self._data = self._model.createData()
+        self._joints = tuple(joints)
+        self._n = len(joints)
+        self.source = source
+        self.urdf = urdf
+        self._base_frame = root
+        self._frames = {f.name: i for i, f in enumerate(self._model.frames)}
+        self._ee_frame = self._resolve_frame(end_effector_frame or tip, 'end_effector_frame')
+        self._ee_name = self._model.frames[self._ee_frame].name
+        self._base_aligned = frozenset(
+            i for i, f in enumerate(self._model.frames)
+            if f.parentJoint == 0 and np.allclose(f.placement.rotation, np.eye(3)))
+
+        cmap = robot_model.coordinate_map(self._model, joints)
+        self._perm = cmap['v_index']
+        self._identity = bool(np.array_equal(self._perm, np.arange(self._n)))
+        self._cmap = cmap
+        self._simple_q = self._identity and self._model.nq == self._n
+        self._q_pin = robot_model.pin.neutral(self._model)
+        self._zeros = np.zeros(self._n)
+        self._zeros.flags.writeable = False
+        self.gravity = gravity
+        self.armature = np.zeros(self._n) if armature is None else armature
+
+    # -- construction -----------------------------------------------------------------
+
+    @classmethod
+    def from_urdf(cls, urdf, **options):
+        """Build from URDF text (e.g. a robot_description string).
+
+        Keyword Args:
+            joints: Joint names used as coordinates, in output order
+                (default: the arm chain, see :mod:`manip_dynamics.robot_model`).
+            locked_joint_positions: Mapping name -> position for locked joints.
+            gravity: Gravity acceleration g0 in base axes [m/s^2].
+            armature: Motor/rotor inertia per joint, reflected [kg·m^2].
+            end_effector_frame: Frame where h_e acts (default: the chain's tip link).
+        """
+        return cls(urdf, 'robot_description', **options)
+
+    @classmethod
+    def from_urdf_file(cls, path, **options):
+        """Build from a URDF file path; see :meth:`from_urdf` for options."""
+        return cls(robot_model.urdf_from_file(path), f"urdf file '{path}'", **options)
+
+    @classmethod
+    def from_robot_name(cls, name, **options):
+        """Build from an example-robot-data robot name (e.g. 'panda', 'ur5')."""
+        path = robot_model.urdf_path_from_robot_name(name)
+        return cls(robot_model.urdf_from_file(path), f"robot_model '{name}'", **options)
+
+    # -- properties -------------------------------------------------------------------
+
+    @property
+    def n(self):
+        """Number of joints (generalized coordinates)."""
+        return self._n
+
+    @property
+    def joint_names(self):
+        """Joint names in the order of every vector and matrix row/column."""
+        return self._joints
+
+    @property
+    def base_frame(self):
+        """Name of the base frame Sigma_0 (the URDF root link)."""
+        return self._base_frame
+
+    @property
+    def end_effector_frame(self):
+        """Name of the frame whose origin h_e acts at."""
+        return self._ee_name
+
+    @property
+    def frame_names(self):
+        """Every frame name of the model (links, joints, fixed frames)."""
+        return tuple(self._frames)
+
+    @property
+    def pinocchio_model(self):
+        """The reduced Pinocchio model (joints in tree order, not joint_names order)."""
+        return self._model
+
+    @property
+    def position_limits(self):
+        """(lower, upper) joint position limits [rad or m] in joint order (+-inf if none)."""
+        lower = np.empty(self._n)
+        upper = np.empty(self._n)
+        for i, name in enumerate(self._joints):
+            joint = self._model.joints[self._model.getJointId(name)]
+            if robot_model.is_continuous(joint):
+                lower[i], upper[i] = -np.inf, np.inf
+            else:
+                lower[i] = self._model.lowerPositionLimit[joint.idx_q]
+                upper[i] = self._model.upperPositionLimit[joint.idx_q]
+        return lower, upper
+
+    @property
+    def gravity(self):
+        """Gravity acceleration g0 in base axes [m/s^2] (a copy)."""
+        return self._model.gravity.linear.copy()
+
+    @gravity.setter
+    def gravity(self, g0):
+        g0 = np.array(g0, dtype=float).reshape(-1)
+        if g0.size != 3:
+            raise DimensionError('gravity', g0.size, 3)
+        if not np.isfinite(g0).all():
+            raise NonFiniteError('gravity', int(np.flatnonzero(~np.isfinite(g0))[0]))
+        self._model.gravity = pin.Motion(g0, np.zeros(3))
+
+    @property
+    def armature(self):
+        """Reflected motor inertia per joint [kg·m^2], added to B's diagonal (a copy)."""
+        return self._model.armature[self._perm].copy()
+
+    @armature.setter
+    def armature(self, values):
+        values = as_coefficients('armature', values, self._n, self._joints)
+        armature = self._model.armature.copy()
+        armature[self._perm] = values
+        self._model.armature = armature
+
+    def frame_id(self, name, what='frame'):
+        """Return the Pinocchio id of a frame name; raise UnknownFrameError if absent."""
+        return self._resolve_frame(name, what)
+
+    def _resolve_frame(self, name, what):
+        if isinstance(name, (int, np.integer)) and 0 <= name < len(self._model.frames):
+            return int(name)
+        fid = self._frames.get(name)
+        if fid is None:
+            raise UnknownFrameError(name, self._frames, what)
+        return fid
+
+    # -- state conversion -------------------------------------------------------------
+
+    def _vector(self, x, what):
+        if x is None:
+            return self._zeros
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self._n,):
+            raise DimensionError(f'{what} ({", ".join(self._joints)})',
+                                 x.size if x.ndim == 1 else x.shape, self._n)
+        if not np.isfinite(x).all():
+            raise NonFiniteError(what, int(np.flatnonzero(~np.isfinite(x))[0]), self._joints)
+        return x
+
+    def configuration(self, q):
+        """Return Pinocchio's configuration vector (size nq) for joint positions q."""
+        q = self._vector(q, 'q')
+        return self._config(q).copy()
+
+    def _config(self, q):
+        if self._simple_q:
+            return q
+        c = self._cmap
+        qp = self._q_pin
+        qp[c['q_scalar']] = q[c['q_scalar_src']]
+        if c['q_angle_src'].size:
+            angle = q[c['q_angle_src']]
+            qp[c['q_cos']] = np.cos(angle)
+            qp[c['q_sin']] = np.sin(angle)
+        return qp
+
+    def _to_model(self, x):
+        if self._identity:
+            return x
+        out = np.empty(self._n)
+        out[self._perm] = x
+        return out
+
+    def _vec_out(self, x):
+        return x if self._identity else x[self._perm]
+
+    def _mat_out(self, X):
+        return X if self._identity else X[np.ix_(self._perm, self._perm)]
+
+    # -- terms ------------------------------------------------------------------------
+
+    def compute(self, q, qd=None, qdd=None, h_e=None, wrench_frame=None, friction=None):
+        """Compute every term of the equation of motion at (q, qd, qdd, h_e).
+
+        Args:
+            q: Joint positions [rad or m], one per joint in ``joint_names`` order.
+            qd: Joint velocities (default zeros).
+            qdd: Joint accelerations (default zeros).
+            h_e: Wrench [f; mu] the end-effector exerts on the environment, at
+                the end-effector frame's origin [N, N·m] (default none).
+            wrench_frame: Frame (name or id) whose axes h_e is expressed in
+                (default: the base frame).
+            friction: A :class:`Friction` (default: none).
+
+        Returns:
+            DynamicsTerms: fresh arrays, safe to keep.
+
+        Raises:
+            DynamicsError: wrong length, NaN/Inf, unknown frame, bad friction size.
+        """
+        q = self._vector(q, 'q')
+        qd = self._vector(qd, 'qd')
+        qdd = self._vector(qdd, 'qdd')
+        if friction is not None and friction.n != self._n:
+            raise DimensionError('friction', friction.n, self._n)
+        model, data = self._model, self._data
+        qp = self._config(q)
+        v = self._to_model(qd)
+        B = pin.crba(model, data, qp)
+        C = pin.computeCoriolisMatrix(model, data, qp, v)
+        g = pin.computeGeneralizedGravity(model, data, qp)
+        U = pin.computePotentialEnergy(model, data, qp)
+        J = None
+        if h_e is None:
+            external = np.zeros(self._n)
+            h = np.zeros(6)
+        else:
+            h = as_wrench(h_e)
+            fid = self._base_frame_id if wrench_frame is None else \
+                self._resolve_frame(wrench_frame, 'wrench frame')
+            pin.computeJointJacobians(model, data, qp)
+            J = pin.getFrameJacobian(model, data, self._ee_frame, LWA)
+            if fid not in self._base_aligned:
+                pin.updateFramePlacement(model, data, fid)
+                h = rotate_to_base(h, data.oMf[fid].rotation)
+            if not self._identity:
+                J = J[:, self._perm]
+            external = J.T @ h
+        B = self._mat_out(B)
+        C = self._mat_out(C)
+        g = self._vec_out(g)
+        coriolis = C @ qd
+        fric = friction.torques(qd) if friction is not None else np.zeros(self._n)
+        Bqd = B @ qd
+        tau = B @ qdd
+        tau += coriolis
+        tau += g
+        tau += fric
+        tau += external
+        # Copies: np.asarray hands back the caller's own arrays, which it may reuse.
+        return DynamicsTerms(q=q.copy(), qd=qd.copy(), qdd=qdd.copy(), B=B, C=C, g=g,
+                             coriolis=coriolis, friction=fric, external=external, tau=tau,
+                             kinetic=0.5 * float(qd @ Bqd), potential=float(U), h_e=h.copy(),
+                             J=J)
+
+    @property
+    def _base_frame_id(self):
+        return self._frames[self._base_frame]
+
+    def inertia(self, q):
+        """Return B(q) [kg·m^2] in joint order."""
+        qp = self._config(self._vector(q, 'q'))
+        return self._mat_out(pin.crba(self._model, self._data, qp))
+
+    def coriolis_matrix(self, q, qd):
+        """Return C(q, qd) (Christoffel symbols of the first kind) in joint order."""
+        qp = self._config(self._vector(q, 'q'))
+        v = self._to_model(self._vector(qd, 'qd'))
+        return self._mat_out(pin.computeCoriolisMatrix(self._model, self._data, qp, v))
+
+    def gravity_torques(self, q):
+        """Return g(q) [N·m] in joint order."""
+        qp = self._config(self._vector(q, 'q'))
+        return self._vec_out(pin.computeGeneralizedGravity(self._model, self._data, qp))
+
+    def potential_energy(self, q):
+        """Return U(q) = -sum_i m_i g0^T p_li [J]."""
+        qp = self._config(self._vector(q, 'q'))
+        return float(pin.computePotentialEnergy(self._model, self._data, qp))
+
+    def jacobian(self, q, frame=None):
+        """Return the geometric Jacobian [J_P; J_O] of a frame in base axes (6 x n).
+
+        Args:
+            q: Joint positions.
+            frame: Frame name or id (default: the end-effector frame).
+        """
+        fid = self._ee_frame if frame is None else self._resolve_frame(frame, 'frame')
+        qp = self._config(self._vector(q, 'q'))
+        J = pin.computeFrameJacobian(self._model, self._data, qp, fid, LWA)
+        return J if self._identity else J[:, self._perm]
+
+    def frame_placement(self, q, frame):
+        """Return (R, p): orientation and origin of a frame in the base frame at q."""
+        fid = self._resolve_frame(frame, 'frame')
+        qp = self._config(self._vector(q, 'q'))
+        pin.framesForwardKinematics(self._model, self._data, qp)
+        placement = self._data.oMf[fid]
+        return placement.rotation.copy(), placement.translation.copy()
+
+    def default_friction(self):
+        """Return friction-free coefficients sized for this model."""
+        return Friction.zero(self._n)

@@ -1,0 +1,639 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""dynamics_node: serves B, C, g, friction, J^T h_e and tau for each JointState.
+
+The only module of manip_dynamics that imports rclpy. It is a thin layer:
+parameters and messages in, :class:`manip_dynamics.dynamics.DynamicsModel`
+for the maths, preallocated messages out. The topic and parameter contract
+is documented in the README (its tables are checked against this module).
+"""
+
+from array import array
+import math
+import signal
+import sys
+import time
+
+from geometry_msgs.msg import WrenchStamped
+import numpy as np
+from rcl_interfaces.msg import FloatingPointRange
+from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import SetParametersResult
+import rclpy
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.exceptions import ParameterException
+from rclpy.exceptions import ParameterNotDeclaredException
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_service import ParameterService
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import HistoryPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import MultiArrayDimension
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
+
+from manip_dynamics.acceleration import VelocityDifferentiator
+from manip_dynamics.dynamics import DEFAULT_GRAVITY
+from manip_dynamics.dynamics import DynamicsModel
+from manip_dynamics.errors import DimensionError
+from manip_dynamics.errors import DynamicsError
+from manip_dynamics.errors import InvalidParameterError
+from manip_dynamics.errors import NonFiniteError
+from manip_dynamics.errors import UnknownJointError
+from manip_dynamics.friction import Friction
+from manip_dynamics.joint_index import NameIndex
+
+NODE_NAME = 'dynamics_node'
+ACCELERATION_SOURCES = ('zero', 'topic', 'differentiate')
+THROTTLE_S = 2.0
+
+#: QoS of joint_states: reliable (what joint_state_broadcaster and drivers
+#: publish), keep-last 5, so a burst is dropped from the old end and the
+#: node keeps serving the latest state.
+JOINT_STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
+                             reliability=ReliabilityPolicy.RELIABLE)
+#: QoS of every output: reliable, keep-last 5.
+OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
+                        reliability=ReliabilityPolicy.RELIABLE)
+#: QoS of the robot_description topic, as robot_state_publisher publishes it.
+DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: Output topics, in publication order (``~/torques`` last), with their type.
+OUTPUT_TOPICS = (
+    ('~/inertia_matrix', Float64MultiArray),
+    ('~/coriolis_matrix', Float64MultiArray),
+    ('~/gravity_torques', JointState),
+    ('~/coriolis_torques', JointState),
+    ('~/friction_torques', JointState),
+    ('~/external_torques', JointState),
+    ('~/energy', Float64MultiArray),
+    ('~/effort_command', Float64MultiArray),
+    ('~/torques', JointState),
+)
+
+#: Parameters whose YAML value may be written with integers (``[0, 0, -9]``):
+#: they are converted to doubles before declaration.
+DOUBLE_PARAMETERS = ('friction.sign_epsilon', 'wrench_timeout', 'acceleration_filter_cutoff')
+DOUBLE_ARRAY_PARAMETERS = ('gravity', 'friction.viscous', 'friction.coulomb', 'armature')
+LOCKED_PREFIX = 'locked_joint_positions.'
+
+#: Parameters that may change at runtime; every other one is read-only.
+RUNTIME_PARAMETERS = ('gravity', 'friction.viscous', 'friction.coulomb',
+                      'friction.sign_epsilon', 'wrench_timeout', 'acceleration_source',
+                      'acceleration_filter_cutoff', 'command_excludes_gravity')
+
+
+class ConfigurationError(DynamicsError):
+    """The node's parameters do not describe a usable configuration."""
+
+
+class SampleError(DynamicsError):
+    """A message is malformed (array lengths) and is dropped."""
+
+
+def matrix_layout(msg, n, m):
+    """Set a Float64MultiArray layout to n x m row-major (dims 'rows', 'cols')."""
+    msg.layout.dim = [MultiArrayDimension(label='rows', size=n, stride=n * m),
+                      MultiArrayDimension(label='cols', size=m, stride=m)]
+    msg.layout.data_offset = 0
+
+
+class Settings:
+    """Runtime-changeable values, replaced as a whole so a sample never sees half."""
+
+    __slots__ = ('gravity', 'friction', 'wrench_timeout', 'acceleration_source',
+                 'cutoff', 'excludes_gravity')
+
+    def __init__(self, values, joints):
+        def get(name, default):
+            value = values.get(name)
+            return default if value is None else value
+
+        gravity = np.array(get('gravity', DEFAULT_GRAVITY), dtype=float).reshape(-1)
+        if gravity.size != 3:
+            raise DimensionError('gravity', gravity.size, '3 ([x, y, z] in the base frame)')
+        if not np.isfinite(gravity).all():
+            raise NonFiniteError('gravity', int(np.flatnonzero(~np.isfinite(gravity))[0]))
+        self.gravity = gravity
+        self.friction = None
+        if joints is not None:
+            n = len(joints)
+            self.friction = Friction(get('friction.viscous', np.zeros(n)),
+                                     get('friction.coulomb', np.zeros(n)),
+                                     get('friction.sign_epsilon', 0.0), names=joints)
+        timeout = float(get('wrench_timeout', 0.5))
+        if not math.isfinite(timeout) or timeout < 0.0:
+            raise InvalidParameterError('wrench_timeout', timeout,
+                                        'must be >= 0 [s] (0: never expires)')
+        self.wrench_timeout = timeout
+        source = get('acceleration_source', 'zero')
+        if source not in ACCELERATION_SOURCES:
+            raise InvalidParameterError('acceleration_source', source,
+                                        'must be one of ' + ', '.join(ACCELERATION_SOURCES))
+        self.acceleration_source = source
+        cutoff = float(get('acceleration_filter_cutoff', 50.0))
+        if not math.isfinite(cutoff) or cutoff <= 0.0:
+            raise InvalidParameterError('acceleration_filter_cutoff', cutoff,
+                                        'must be a frequency > 0 [Hz]')
+        self.cutoff = cutoff
+        self.excludes_gravity = bool(get('command_excludes_gravity', False))
+
+
+class Served:
+    """One loaded model with everything sized for it: indices and output messages."""
+
+    def __init__(self, model, command_joints):
+        self.model = model
+        n = model.n
+        joints = list(model.joint_names)
+        self.joint_index = NameIndex(joints, 'joint_states')
+        self.reference_index = NameIndex(joints, 'reference_acceleration')
+        unknown = [j for j in command_joints if j not in joints]
+        if unknown:
+            raise UnknownJointError(unknown[0], joints, 'command_joints')
+        if len(set(command_joints)) != len(command_joints):
+            raise InvalidParameterError('command_joints', command_joints,
+                                        'names must be unique')
+        self.command_joints = list(command_joints)
+        order = [joints.index(j) for j in command_joints]
+        self.command_index = np.asarray(order, dtype=np.intp)
+        self.command_identity = order == list(range(n))
+        self.differentiator = VelocityDifferentiator(n, cutoff_hz=50.0)
+        self.frame_ids = {}
+        self.messages = {}
+        for topic, msg_type in OUTPUT_TOPICS:
+            msg = msg_type()
+            if msg_type is JointState:
+                msg.name = joints
+            self.messages[topic] = msg
+        for topic in ('~/inertia_matrix', '~/coriolis_matrix'):
+            matrix_layout(self.messages[topic], n, n)
+        energy = self.messages['~/energy']
+        energy.layout.dim = [MultiArrayDimension(label='kinetic,potential', size=2, stride=2)]
+        command = self.messages['~/effort_command']
+        m = len(command_joints)
+        command.layout.dim = [MultiArrayDimension(label='joints', size=m, stride=m)]
+
+
+class AtomicParameterService(ParameterService):
+    """The standard parameter services, with set_parameters made all-or-nothing.
+
+    rclpy applies each parameter of a set_parameters request on its own, so a
+    request mixing a valid and an invalid value would half-apply. Here the
+    request is applied atomically: either every value is set, or none is and
+    every result carries the reason.
+    """
+
+    def _set_parameters_callback(self, request, response):
+        node = self._get_node()
+        params = [Parameter.from_parameter_msg(p) for p in request.parameters]
+        try:
+            result = node.set_parameters_atomically(params)
+        except ParameterNotDeclaredException as err:
+            result = SetParametersResult(successful=False, reason=str(err))
+        for _ in params:
+            response.results.append(SetParametersResult(
+                successful=result.successful,
+                reason=result.reason if result.successful else
+                f'nothing in this request was applied: {result.reason}'))
+        return response
+
+
+class DynamicsNode(Node):
+    """Subscribes to joint_states and publishes the terms of the equation of motion."""
+
+    def __init__(self, **kwargs):
+        kwargs.setdefault('start_parameter_services', False)
+        super().__init__(NODE_NAME, **kwargs)
+        self._parameter_service = AtomicParameterService(self)
+        self._served = None
+        self._settings = None
+        self._wrench = None
+        self._reference = None
+        self._rejected = 0
+        self._coerce_integer_overrides()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self._declare_source_parameters()
+        self._declare_model_parameters()
+        self._declare_runtime_parameters()
+        self._apply(self._build_settings({}, self._joints_or_none()), self._served)
+
+        self._publishers_by_topic = {
+            topic: self.create_publisher(msg_type, topic, OUTPUT_QOS)
+            for topic, msg_type in OUTPUT_TOPICS}
+        self._publish_order = [(self._publishers_by_topic[t].publish, t)
+                               for t, _ in OUTPUT_TOPICS]
+        self.create_subscription(JointState, 'joint_states', self._on_joint_state,
+                                 JOINT_STATE_QOS)
+        self.create_subscription(WrenchStamped, '~/external_wrench', self._on_wrench,
+                                 OUTPUT_QOS)
+        self.create_subscription(JointTrajectory, '~/reference_acceleration',
+                                 self._on_reference, OUTPUT_QOS)
+        if self._served is None:
+            self.create_subscription(String, 'robot_description', self._on_description,
+                                     DESCRIPTION_QOS)
+            self.get_logger().info('waiting for the robot_description topic')
+        else:
+            self._log_ready()
+
+    # -- parameters -------------------------------------------------------------------
+
+    def _coerce_integer_overrides(self):
+        """Accept YAML integers for double parameters: ``[0, 0, -9.81]`` or ``1``."""
+        overrides = self._parameter_overrides
+        for name, param in list(overrides.items()):
+            if name in DOUBLE_ARRAY_PARAMETERS and param.type_ == Parameter.Type.INTEGER_ARRAY:
+                overrides[name] = Parameter(name, Parameter.Type.DOUBLE_ARRAY,
+                                            [float(v) for v in param.value])
+            elif ((name in DOUBLE_PARAMETERS or name.startswith(LOCKED_PREFIX))
+                  and param.type_ == Parameter.Type.INTEGER):
+                overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(param.value))
+
+    def _override(self, name, ptype):
+        """Return the --params-file/CLI value for a parameter not yet declared, or None."""
+        param = self._parameter_overrides.get(name)
+        if param is None:
+            return None
+        if param.type_ != ptype:
+            raise ConfigurationError(
+                f"parameter '{name}': expected type {ptype.name}, got {param.type_.name} "
+                f'({param.value!r})')
+        return param.value
+
+    def _declare(self, name, value, description, read_only, fp_range=None):
+        descriptor = ParameterDescriptor(description=description, read_only=read_only)
+        if fp_range is not None:
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=fp_range[0], to_value=fp_range[1], step=0.0)]
+        return self.declare_parameter(name, value, descriptor).value
+
+    def _declare_source_parameters(self):
+        self._declare('robot_description', '', 'URDF text of the robot (first model source; '
+                      'empty: use urdf_path)', True)
+        self._declare('urdf_path', '', 'Path of a URDF file (second model source; empty: '
+                      'use the topic or robot_model)', True)
+        self._declare('use_robot_description_topic', False,
+                      'Wait for the robot_description topic (std_msgs/String, transient '
+                      'local) when robot_description and urdf_path are empty', True)
+        self._declare('robot_model', 'panda', 'example-robot-data robot name (last model '
+                      'source), e.g. panda, ur5', True)
+
+    def _declare_model_parameters(self):
+        joints = self._override('joints', Parameter.Type.STRING_ARRAY)
+        locked = {name[len(LOCKED_PREFIX):]: param.value
+                  for name, param in self._parameter_overrides.items()
+                  if name.startswith(LOCKED_PREFIX)}
+        for name in locked:
+            self._override(LOCKED_PREFIX + name, Parameter.Type.DOUBLE)
+        ee = self._override('end_effector_frame', Parameter.Type.STRING)
+        armature = self._override('armature', Parameter.Type.DOUBLE_ARRAY)
+        command = self._override('command_joints', Parameter.Type.STRING_ARRAY)
+        self._model_options = {'joints': joints or None, 'locked_joint_positions': locked,
+                               'end_effector_frame': ee or None,
+                               'armature': armature if armature else None}
+        self._command_override = list(command) if command else None
+
+        urdf = self.get_parameter('robot_description').value
+        path = self.get_parameter('urdf_path').value
+        use_topic = self.get_parameter('use_robot_description_topic').value
+        robot = self.get_parameter('robot_model').value
+        model = None
+        if urdf:
+            model = self._load('robot_description', DynamicsModel.from_urdf, urdf)
+        elif path:
+            model = self._load('urdf_path', DynamicsModel.from_urdf_file, path)
+        elif not use_topic:
+            if not robot:
+                raise ConfigurationError(
+                    'robot_model: empty; set robot_description, urdf_path, '
+                    'use_robot_description_topic or an example-robot-data name')
+            model = self._load('robot_model', DynamicsModel.from_robot_name, robot)
+        if model is not None:
+            self._served = self._make_served(model)
+
+        n = model.n if model else None
+        joints_default = list(model.joint_names) if model else Parameter.Type.STRING_ARRAY
+        self._declare('joints', joints_default, 'Joints used as generalized coordinates, in '
+                      'the order of every output (default: the arm chain of the URDF)', True)
+        for name in locked:
+            self._declare(LOCKED_PREFIX + name, Parameter.Type.DOUBLE,
+                          f'Position at which {name} is locked [rad or m]', True)
+        self._declare('end_effector_frame',
+                      model.end_effector_frame if model else Parameter.Type.STRING,
+                      'Frame at whose origin h_e acts (default: tip link of the arm chain)',
+                      True)
+        self._declare('armature', list(np.zeros(n)) if model else Parameter.Type.DOUBLE_ARRAY,
+                      'Reflected motor/rotor inertia per joint, added to B [kg·m^2]', True)
+        self._declare('command_joints', (self._served.command_joints if model
+                                         else Parameter.Type.STRING_ARRAY),
+                      'Joint order of ~/effort_command (default: joints)', True)
+
+    def _load(self, parameter, factory, source):
+        try:
+            return factory(source, **self._model_options)
+        except DynamicsError as err:
+            text = str(err)
+            if not text.startswith(('joints', 'locked_joint_positions', 'end_effector_frame',
+                                    'armature')):
+                text = f'{parameter}: {text}'
+            raise ConfigurationError(text) from err
+
+    def _make_served(self, model):
+        command = self._command_override or list(model.joint_names)
+        try:
+            return Served(model, command)
+        except DynamicsError as err:
+            raise ConfigurationError(str(err)) from err
+
+    def _declare_runtime_parameters(self):
+        n = self._served.model.n if self._served else None
+        zeros = list(np.zeros(n)) if n else Parameter.Type.DOUBLE_ARRAY
+        self._declare('gravity', list(DEFAULT_GRAVITY),
+                      'Gravity acceleration g0 in the base frame [m/s^2]', False)
+        self._declare('friction.viscous', zeros,
+                      'Viscous friction F_v per joint, >= 0 [N·m·s/rad or N·s/m]', False)
+        self._declare('friction.coulomb', zeros,
+                      'Coulomb friction F_s per joint, >= 0 [N·m or N]', False)
+        self._declare('friction.sign_epsilon', 0.0, 'Coulomb sign smoothing velocity: '
+                      'sign(qd) becomes tanh(qd/eps); 0 = exact sign [rad/s]', False,
+                      (0.0, 1.0e3))
+        self._declare('wrench_timeout', 0.5, 'A wrench received longer ago than this is no '
+                      'longer applied; 0 = never expires [s]', False, (0.0, 3600.0))
+        self._declare('acceleration_source', 'zero', 'Where qdd comes from: zero, topic '
+                      '(~/reference_acceleration) or differentiate (filtered d(qd)/dt)', False)
+        self._declare('acceleration_filter_cutoff', 50.0, 'Low-pass cutoff of the '
+                      'differentiated acceleration [Hz]', False, (1.0e-3, 1.0e5))
+        self._declare('command_excludes_gravity', False, 'Leave g out of ~/effort_command, '
+                      'for robots that compensate gravity themselves (Franka, UR)', False)
+
+    def _joints_or_none(self):
+        return list(self._served.model.joint_names) if self._served else None
+
+    def _current_values(self):
+        values = {}
+        for name in RUNTIME_PARAMETERS:
+            try:
+                values[name] = self.get_parameter(name).value
+            except (ParameterNotDeclaredException, ParameterUninitializedException):
+                pass  # not declared yet, or no value until the model is known
+        return values
+
+    def _build_settings(self, changes, joints):
+        values = self._current_values()
+        values.update(changes)
+        try:
+            return Settings(values, joints)
+        except DynamicsError as err:
+            raise ConfigurationError(str(err)) from err
+
+    def _on_set_parameters(self, parameters):
+        result = SetParametersResult(successful=True)
+        changes = {p.name: p.value for p in parameters if p.name in RUNTIME_PARAMETERS}
+        if not changes:
+            return result
+        for p in parameters:
+            if p.name in ('gravity', 'friction.viscous', 'friction.coulomb') and \
+                    p.type_ not in (Parameter.Type.DOUBLE_ARRAY, Parameter.Type.NOT_SET):
+                result.successful = False
+                result.reason = (f'{p.name}: expected a list of doubles (write 0.0, not 0), '
+                                 f'got {p.type_.name}')
+                return result
+        try:
+            self._build_settings(changes, self._joints_or_none())
+        except ConfigurationError as err:
+            result.successful = False
+            result.reason = str(err)
+        return result
+
+    def _on_parameters_set(self, parameters):
+        if not any(p.name in RUNTIME_PARAMETERS for p in parameters):
+            return
+        if self._settings is None:
+            return  # still declaring: __init__ builds the settings once at the end
+        self._apply(self._build_settings({}, self._joints_or_none()), self._served)
+
+    def _apply(self, settings, served):
+        """Make ``settings`` and ``served`` current, between two samples."""
+        if served is not None:
+            served.model.gravity = settings.gravity
+            served.differentiator.set_cutoff(settings.cutoff)
+            previous = self._settings
+            if previous is None or settings.acceleration_source != \
+                    previous.acceleration_source:
+                served.differentiator.reset()
+        self._settings = settings
+        self._served = served
+
+    # -- model from the robot_description topic -----------------------------------------
+
+    def _on_description(self, msg):
+        try:
+            model = DynamicsModel.from_urdf(msg.data, **self._model_options)
+            settings = self._build_settings({}, list(model.joint_names))
+            served = self._make_served(model)
+        except DynamicsError as err:
+            self.get_logger().error(f'robot_description topic rejected, keeping the current '
+                                    f'model: {err}')
+            return
+        self._apply(settings, served)
+        self._log_ready()
+
+    def _log_ready(self):
+        model = self._served.model
+        self.get_logger().info(
+            f'serving {model.n} joints of {model.source} '
+            f'[{", ".join(model.joint_names)}]; base frame {model.base_frame}, '
+            f'end effector {model.end_effector_frame}')
+
+    # -- inputs ---------------------------------------------------------------------------
+
+    def _on_wrench(self, msg):
+        served = self._served
+        if served is None:
+            return
+        log = self.get_logger()
+        frame = msg.header.frame_id
+        fid = served.frame_ids.get(frame)
+        if fid is None:
+            if not frame:
+                log.warning('~/external_wrench rejected: empty header.frame_id; give the frame '
+                            f'whose axes it is in, e.g. {served.model.base_frame}',
+                            throttle_duration_sec=THROTTLE_S)
+                return
+            try:
+                fid = served.model.frame_id(frame, 'external_wrench header.frame_id')
+            except DynamicsError as err:
+                log.warning(f'~/external_wrench rejected: {err}',
+                            throttle_duration_sec=THROTTLE_S)
+                return
+            served.frame_ids[frame] = fid
+        f, m = msg.wrench.force, msg.wrench.torque
+        h = np.array((f.x, f.y, f.z, m.x, m.y, m.z))
+        if not np.isfinite(h).all():
+            log.warning('~/external_wrench rejected: non-finite component',
+                        throttle_duration_sec=THROTTLE_S)
+            return
+        self._wrench = (h, fid, time.monotonic())
+
+    def _on_reference(self, msg):
+        served = self._served
+        if served is None:
+            return
+        try:
+            if not msg.points:
+                raise SampleError('no points')
+            acc = msg.points[0].accelerations
+            if len(acc) != len(msg.joint_names):
+                raise SampleError(f'points[0].accelerations has {len(acc)} entries for '
+                                  f'{len(msg.joint_names)} joint_names')
+            idx = served.reference_index.lookup(msg.joint_names)
+            qdd = np.asarray(acc, dtype=float)[idx]
+            if not np.isfinite(qdd).all():
+                raise SampleError('non-finite acceleration')
+        except DynamicsError as err:
+            self.get_logger().warning(f'~/reference_acceleration rejected: {err}',
+                                      throttle_duration_sec=THROTTLE_S)
+            return
+        self._reference = qdd
+
+    def _acceleration(self, msg, qd, served, settings):
+        source = settings.acceleration_source
+        if source == 'zero':
+            return None
+        if source == 'topic':
+            return self._reference
+        stamp = msg.header.stamp
+        t = stamp.sec + 1e-9 * stamp.nanosec
+        return served.differentiator.update(t, np.zeros(served.model.n) if qd is None else qd)
+
+    # -- the hot path -----------------------------------------------------------------------
+
+    def _on_joint_state(self, msg):
+        served = self._served
+        if served is None:
+            return
+        settings = self._settings
+        try:
+            names = msg.name
+            count = len(names)
+            if len(msg.position) != count:
+                raise SampleError(f'position has {len(msg.position)} entries for '
+                                  f'{count} names')
+            idx = served.joint_index.lookup(names)
+            q = np.frombuffer(msg.position)[idx]
+            velocity = msg.velocity
+            if len(velocity) == 0:
+                qd = None
+            elif len(velocity) != count:
+                raise SampleError(f'velocity has {len(velocity)} entries for {count} names')
+            else:
+                qd = np.frombuffer(velocity)[idx]
+            qdd = self._acceleration(msg, qd, served, settings)
+            h_e = fid = None
+            wrench = self._wrench
+            if wrench is not None:
+                if settings.wrench_timeout == 0.0 or \
+                        time.monotonic() - wrench[2] <= settings.wrench_timeout:
+                    h_e, fid = wrench[0], wrench[1]
+            terms = served.model.compute(q, qd, qdd, h_e, fid, settings.friction)
+            if not math.isfinite(terms.tau.sum() + terms.B.sum() + terms.C.sum()
+                                 + terms.kinetic + terms.potential):
+                raise SampleError('the result overflowed (non-finite); inputs too large')
+        except DynamicsError as err:
+            self._rejected += 1
+            self.get_logger().warning(
+                f'joint_states sample rejected ({self._rejected} so far): {err}',
+                throttle_duration_sec=THROTTLE_S)
+            return
+        self._publish(msg.header, terms, served, settings)
+
+    def _publish(self, header, terms, served, settings):
+        out = served.messages
+        out['~/inertia_matrix'].data = array('d', terms.B.tobytes())
+        out['~/coriolis_matrix'].data = array('d', terms.C.tobytes())
+        for topic, value in (('~/gravity_torques', terms.g),
+                             ('~/coriolis_torques', terms.coriolis),
+                             ('~/friction_torques', terms.friction),
+                             ('~/external_torques', terms.external)):
+            msg = out[topic]
+            msg.header = header
+            msg.effort = array('d', value.tobytes())
+        out['~/energy'].data = array('d', (terms.kinetic, terms.potential))
+        command = terms.tau - terms.g if settings.excludes_gravity else terms.tau
+        if not served.command_identity:
+            command = command[served.command_index]
+        out['~/effort_command'].data = array('d', command.tobytes())
+        torques = out['~/torques']
+        torques.header = header
+        torques.position = array('d', terms.q.tobytes())
+        torques.velocity = array('d', terms.qd.tobytes())
+        torques.effort = array('d', terms.tau.tobytes())
+        for publish, topic in self._publish_order:
+            publish(out[topic])
+
+
+def describe(err):
+    """Return one readable line for a start-up error."""
+    if isinstance(err, InvalidParameterValueException):
+        # rclpy formats 'Invalid parameter value (v) for parameter. Reason: r': keep r,
+        # which names the parameter and what it accepts.
+        text = err.args[0] if err.args else str(err)
+        return text.split('Reason: ', 1)[-1]
+    return str(err)
+
+
+def main(args=None):
+    """Run dynamics_node until SIGINT/SIGTERM (exit 0); exit 1 on a configuration error."""
+    try:
+        return _run(args)
+    except KeyboardInterrupt:
+        # rclpy's SIGINT handler chains to Python's, so a KeyboardInterrupt can
+        # land during clean-up after spin has already returned: still a clean stop.
+        return 0
+
+
+def _run(args):
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = DynamicsNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ConfigurationError, DynamicsError, ParameterException) as err:
+        rclpy.logging.get_logger(NODE_NAME).fatal(f'configuration error: {describe(err)}')
+        code = 1
+    finally:
+        # A second Ctrl-C must not interrupt the clean-up.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

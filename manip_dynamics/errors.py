@@ -1,0 +1,106 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""One exception family for everything the core refuses.
+
+Every error is a :class:`DynamicsError` (a ``ValueError``), so a caller that
+only wants to survive bad input catches one type. Subclasses carry the
+offending name/value and the expectation, and build a message a user can act
+on without reading the source.
+"""
+
+
+class DynamicsError(ValueError):
+    """Base class of every error raised by manip_dynamics."""
+
+
+class DimensionError(DynamicsError):
+    """A vector or array has the wrong length."""
+
+    def __init__(self, what, got, expected):
+        self.what = what
+        self.got = got
+        self.expected = expected
+        super().__init__(f'{what}: expected length {expected}, got {got}')
+
+
+class NonFiniteError(DynamicsError):
+    """A value is NaN or infinite."""
+
+    def __init__(self, what, index=None, names=None):
+        self.what = what
+        self.index = index
+        where = ''
+        if index is not None:
+            where = f' at index {index}'
+            if names is not None and 0 <= index < len(names):
+                where += f' ({names[index]})'
+        super().__init__(f'{what}: non-finite value (NaN or Inf){where}')
+
+
+class UnknownNameError(DynamicsError):
+    """A joint or frame name does not exist in the model."""
+
+    kind = 'name'
+
+    def __init__(self, name, known, what=None):
+        self.name = name
+        self.known = list(known)
+        shown = ', '.join(self.known[:40])
+        if len(self.known) > 40:
+            shown += f', ... ({len(self.known)} in all)'
+        prefix = f'{what}: ' if what else ''
+        super().__init__(f"{prefix}unknown {self.kind} '{name}'; known: [{shown}]")
+
+
+class UnknownJointError(UnknownNameError):
+    """A joint name does not exist in the model (or is not a 1-DoF joint)."""
+
+    kind = 'joint'
+
+
+class UnknownFrameError(UnknownNameError):
+    """A frame name does not exist in the model."""
+
+    kind = 'frame'
+
+
+class InvalidParameterError(DynamicsError):
+    """A configuration value is out of its allowed range or malformed."""
+
+    def __init__(self, name, value, expected):
+        self.name = name
+        self.value = value
+        self.expected = expected
+        super().__init__(f'{name}: {expected}; got {value!r}')
+
+
+class UnsupportedJointError(DynamicsError):
+    """A selected joint is not a 1-DoF revolute, continuous or prismatic joint."""
+
+    def __init__(self, name, kind):
+        self.name = name
+        super().__init__(
+            f"joint '{name}' of type {kind} is not supported as a generalized "
+            'coordinate: use revolute, continuous or prismatic joints, or lock it')
+
+
+class ModelLoadError(DynamicsError):
+    """The robot model could not be loaded (missing file, bad URDF, unknown robot)."""
+
+    def __init__(self, source, reason):
+        self.source = source
+        self.reason = reason
+        super().__init__(f'cannot load robot model from {source}: {reason}')
