@@ -344,7 +344,7 @@ class DynamicsNode(Node):
                       model.end_effector_frame if model else Parameter.Type.STRING,
                       'Frame at whose origin h_e acts (default: tip link of the arm chain)',
                       True)
-        self._declare('armature', list(np.zeros(n)) if model else Parameter.Type.DOUBLE_ARRAY,
+        self._declare('armature', [0.0] * n if model else Parameter.Type.DOUBLE_ARRAY,
                       'Reflected motor/rotor inertia per joint, added to B [kg·m^2]', True)
         self._declare('command_joints', (self._served.command_joints if model
                                          else Parameter.Type.STRING_ARRAY),
@@ -369,7 +369,7 @@ class DynamicsNode(Node):
 
     def _declare_runtime_parameters(self):
         n = self._served.model.n if self._served else None
-        zeros = list(np.zeros(n)) if n else Parameter.Type.DOUBLE_ARRAY
+        zeros = [0.0] * n if n else Parameter.Type.DOUBLE_ARRAY
         self._declare('gravity', list(DEFAULT_GRAVITY),
                       'Gravity acceleration g0 in the base frame [m/s^2]', False)
         self._declare('friction.viscous', zeros,
