@@ -1,0 +1,244 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Shared checks for the tests: readable comparisons, finite differences, reference robots.
+
+Everything here is built without manip_dynamics, so that a test comparing the
+package with these routines compares two independent routes: Pinocchio models
+loaded straight from example-robot-data, the seed's formulas written out by
+hand, and central finite differences.
+"""
+
+import functools
+
+import example_robot_data
+import numpy as np
+import pinocchio as pin
+
+EPS = 1e-6
+"""Step of the central finite differences [rad or m]."""
+
+PANDA_ARM = tuple(f'panda_joint{i}' for i in range(1, 8))
+PANDA_FINGERS = ('panda_finger_joint1', 'panda_finger_joint2')
+UR5_ARM = ('shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint',
+           'wrist_1_joint', 'wrist_2_joint', 'wrist_3_joint')
+
+PLANAR = {
+    'a1': 0.7,   # link lengths [m]
+    'a2': 0.5,
+    'l1': 0.3,   # distance of each CoM from its joint axis [m]
+    'l2': 0.22,
+    'm1': 3.2,   # masses [kg]
+    'm2': 1.9,
+    'I1': 0.11,  # inertias about z at the CoM [kg·m^2]
+    'I2': 0.045,
+    'g': 9.81,   # gravity along -y of the base [m/s^2]
+}
+"""Parameters of the two-link planar arm (Siciliano et al., Sec. 7.3.2)."""
+
+PLANAR_GRAVITY = (0.0, -PLANAR['g'], 0.0)
+"""Gravity of the planar arm: in the plane of motion, along -y of the base [m/s^2]."""
+
+
+def assert_allclose(actual, expected, atol=1e-9, msg=''):
+    """Assert that two arrays have the same shape and agree entry by entry within atol.
+
+    Args:
+        actual: The value under test.
+        expected: The value from an independent route.
+        atol: Largest allowed absolute difference.
+        msg: What is being compared, shown first on failure.
+
+    Raises:
+        AssertionError: naming the worst entry, both values and the two arrays.
+    """
+    a = np.asarray(actual, dtype=float)
+    b = np.asarray(expected, dtype=float)
+    label = f'{msg}: ' if msg else ''
+    if a.shape != b.shape:
+        raise AssertionError(f'{label}shape {a.shape} differs from expected {b.shape}')
+    if a.size == 0:
+        return
+    err = np.atleast_1d(np.abs(a - b))
+    err[np.isnan(err)] = np.inf
+    a, b = np.broadcast_to(a, err.shape), np.broadcast_to(b, err.shape)
+    worst = np.unravel_index(int(np.argmax(err)), err.shape)
+    if err[worst] > atol:
+        with np.printoptions(precision=6, suppress=True, linewidth=99):
+            raise AssertionError(
+                f'{label}max |actual - expected| = {err[worst]:.3e} > atol = {atol:.1e} '
+                f'at index {tuple(int(i) for i in worst)} '
+                f'(actual {float(a[worst])!r}, expected {float(b[worst])!r})\n'
+                f'actual =\n{a}\nexpected =\n{b}')
+
+
+def partial_derivative(f, x, i, eps=EPS):
+    """Return the central difference (f(x + eps e_i) - f(x - eps e_i)) / (2 eps)."""
+    x = np.asarray(x, dtype=float)
+    step = np.zeros_like(x)
+    step[i] = eps
+    return (np.asarray(f(x + step)) - np.asarray(f(x - step))) / (2.0 * eps)
+
+
+def gradient(f, x, eps=EPS):
+    """Return the central-difference gradient of a scalar function f at x."""
+    return np.array([partial_derivative(f, x, i, eps) for i in range(len(x))])
+
+
+def rotation_log(R):
+    """Return the rotation vector (axis times angle) of a rotation matrix.
+
+    Accurate for angles away from pi, which is all the finite differences need.
+    """
+    w = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s = np.linalg.norm(w)
+    c = 0.5 * (np.trace(R) - 1.0)
+    angle = np.arctan2(s, c)
+    if s < 1e-12:
+        return w
+    return w * (angle / s)
+
+
+def virtual_work_torques(placement, q, h_e, eps=EPS):
+    """Joint torques balancing a wrench at a frame origin, by the principle of virtual work.
+
+    For h_e = [f; mu] in base axes acting at the frame origin p(q) with
+    orientation R(q): tau_i = f . dp/dq_i + mu . omega_i, with omega_i =
+    R log(R^T R(q + eps e_i)) / eps (central differences here).
+
+    Args:
+        placement: Function q -> (R, p) of the frame in the base frame.
+        q: Joint positions.
+        h_e: Wrench [f; mu] in base axes [N, N·m].
+        eps: Finite-difference step.
+
+    Returns:
+        tau [N·m], one entry per joint.
+    """
+    q = np.asarray(q, dtype=float)
+    h_e = np.asarray(h_e, dtype=float)
+    R, _ = placement(q)
+    tau = np.empty(len(q))
+    for i in range(len(q)):
+        step = np.zeros(len(q))
+        step[i] = eps
+        R_plus, p_plus = placement(q + step)
+        R_minus, p_minus = placement(q - step)
+        dp = (p_plus - p_minus) / (2.0 * eps)
+        omega = R @ (rotation_log(R.T @ R_plus) - rotation_log(R.T @ R_minus)) / (2.0 * eps)
+        tau[i] = h_e[:3] @ dp + h_e[3:] @ omega
+    return tau
+
+
+@functools.lru_cache(maxsize=None)
+def example_robot(name):
+    """Return (Pinocchio model, URDF path) of an example-robot-data robot, loaded by it.
+
+    Cached: example-robot-data also loads the meshes, which takes a while.
+    """
+    robot = example_robot_data.load(name)
+    return robot.model, robot.urdf
+
+
+def reference_model(name):
+    """Return a Pinocchio model of an example-robot-data robot, built without manip_dynamics.
+
+    The Panda's two finger joints are locked at 0, leaving the 7 arm joints.
+    """
+    model = example_robot(name)[0].copy()
+    if name == 'panda':
+        locked = [model.getJointId(j) for j in PANDA_FINGERS]
+        model = pin.buildReducedModel(model, locked, pin.neutral(model))
+    return model
+
+
+def reference_placement(model, frame):
+    """Return a function q -> (R, p) giving a frame's placement in a Pinocchio model."""
+    data = model.createData()
+    fid = model.getFrameId(frame)
+
+    def placement(q):
+        pin.framesForwardKinematics(model, data, np.asarray(q, dtype=float))
+        return data.oMf[fid].rotation.copy(), data.oMf[fid].translation.copy()
+
+    return placement
+
+
+def planar_arm_urdf(payload=0.0):
+    """URDF of the two-link planar arm of :data:`PLANAR`, rotating about z.
+
+    Args:
+        payload: Point mass [kg] welded at the tip (frame ``tip``); 0 for none.
+
+    The links carry non-zero Ixx, Iyy and cross terms: they must not enter the
+    planar dynamics, which only sees Izz about the CoM.
+    """
+    p = PLANAR
+    tip_inertial = ''
+    if payload:
+        tip_inertial = (f'<inertial><mass value="{payload}"/>'
+                        '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>'
+                        '</inertial>')
+    return f"""<?xml version="1.0"?>
+<robot name="planar_two_link">
+  <link name="base"/>
+  <link name="link1">
+    <inertial>
+      <origin xyz="{p['l1']} 0 0" rpy="0 0 0"/>
+      <mass value="{p['m1']}"/>
+      <inertia ixx="0.021" ixy="0.001" ixz="0.003" iyy="0.13" iyz="-0.002" izz="{p['I1']}"/>
+    </inertial>
+  </link>
+  <link name="link2">
+    <inertial>
+      <origin xyz="{p['l2']} 0 0" rpy="0 0 0"/>
+      <mass value="{p['m2']}"/>
+      <inertia ixx="0.013" ixy="-0.002" ixz="0.001" iyy="0.05" iyz="0.004" izz="{p['I2']}"/>
+    </inertial>
+  </link>
+  <link name="tip">{tip_inertial}</link>
+  <joint name="joint1" type="revolute">
+    <parent link="base"/>
+    <child link="link1"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-3.1" upper="3.1" effort="100" velocity="5"/>
+  </joint>
+  <joint name="joint2" type="revolute">
+    <parent link="link1"/>
+    <child link="link2"/>
+    <origin xyz="{p['a1']} 0 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-3.1" upper="3.1" effort="100" velocity="5"/>
+  </joint>
+  <joint name="tip_joint" type="fixed">
+    <parent link="link2"/>
+    <child link="tip"/>
+    <origin xyz="{p['a2']} 0 0" rpy="0 0 0"/>
+  </joint>
+</robot>
+"""
+
+
+def random_states(model, count, seed):
+    """Draw (q, qd, qdd) states inside a Pinocchio model's position limits (clipped to +-2.5).
+
+    Returns:
+        A list of ``count`` tuples of arrays of length model.nv.
+    """
+    rng = np.random.default_rng(seed)
+    lower = np.maximum(model.lowerPositionLimit, -2.5)
+    upper = np.minimum(model.upperPositionLimit, 2.5)
+    return [(rng.uniform(lower, upper), rng.normal(0.0, 1.5, model.nv),
+             rng.normal(0.0, 2.0, model.nv)) for _ in range(count)]
