@@ -26,3 +26,5 @@ dynamics_node:
     acceleration_source: zero          # zero | topic (~/reference_acceleration) | differentiate
     acceleration_filter_cutoff: 50.0   # low-pass cutoff for `differentiate` [Hz]
     command_excludes_gravity: false    # true: ~/effort_command = tau - g (Franka compensates g)
+    joint_state_timeout: 0.5           # no joint_states for longer: warning + stale diagnostic [s]
+    diagnostics_period: 1.0            # period of /diagnostics (read-only) [s]

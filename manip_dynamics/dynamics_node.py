@@ -27,6 +27,9 @@ import signal
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import KeyValue
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange
@@ -60,11 +63,16 @@ from manip_dynamics.errors import InvalidParameterError
 from manip_dynamics.errors import NonFiniteError
 from manip_dynamics.errors import UnknownJointError
 from manip_dynamics.friction import Friction
+from manip_dynamics.health import classify
+from manip_dynamics.health import model_checks
+from manip_dynamics.health import SampleStats
 from manip_dynamics.joint_index import NameIndex
 
 NODE_NAME = 'dynamics_node'
 ACCELERATION_SOURCES = ('zero', 'topic', 'differentiate')
 THROTTLE_S = 2.0
+#: Largest relative |N + N^T| of N = Bdot - 2C (finite-difference Bdot) deemed skew.
+SKEW_TOLERANCE = 1e-5
 
 #: QoS of joint_states: reliable (what joint_state_broadcaster and drivers
 #: publish), keep-last 5, so a burst is dropped from the old end and the
@@ -94,14 +102,16 @@ OUTPUT_TOPICS = (
 
 #: Parameters whose YAML value may be written with integers (``[0, 0, -9]``):
 #: they are converted to doubles before declaration.
-DOUBLE_PARAMETERS = ('friction.sign_epsilon', 'wrench_timeout', 'acceleration_filter_cutoff')
+DOUBLE_PARAMETERS = ('friction.sign_epsilon', 'wrench_timeout', 'acceleration_filter_cutoff',
+                     'joint_state_timeout', 'diagnostics_period')
 DOUBLE_ARRAY_PARAMETERS = ('gravity', 'friction.viscous', 'friction.coulomb', 'armature')
 LOCKED_PREFIX = 'locked_joint_positions.'
 
 #: Parameters that may change at runtime; every other one is read-only.
 RUNTIME_PARAMETERS = ('gravity', 'friction.viscous', 'friction.coulomb',
                       'friction.sign_epsilon', 'wrench_timeout', 'acceleration_source',
-                      'acceleration_filter_cutoff', 'command_excludes_gravity')
+                      'acceleration_filter_cutoff', 'command_excludes_gravity',
+                      'joint_state_timeout')
 
 
 class ConfigurationError(DynamicsError):
@@ -109,7 +119,16 @@ class ConfigurationError(DynamicsError):
 
 
 class SampleError(DynamicsError):
-    """A message is malformed (array lengths) and is dropped."""
+    """A message is malformed (array lengths, overflow) and is dropped.
+
+    Args:
+        text: What is wrong.
+        reason: The /diagnostics counter it adds to (see health.REJECT_REASONS).
+    """
+
+    def __init__(self, text, reason='length_mismatch'):
+        self.reason = reason
+        super().__init__(text)
 
 
 def matrix_layout(msg, n, m):
@@ -123,7 +142,7 @@ class Settings:
     """Runtime-changeable values, replaced as a whole so a sample never sees half."""
 
     __slots__ = ('gravity', 'friction', 'wrench_timeout', 'acceleration_source',
-                 'cutoff', 'excludes_gravity')
+                 'cutoff', 'excludes_gravity', 'joint_state_timeout')
 
     def __init__(self, values, joints):
         def get(name, default):
@@ -158,6 +177,10 @@ class Settings:
                                         'must be a frequency > 0 [Hz]')
         self.cutoff = cutoff
         self.excludes_gravity = bool(get('command_excludes_gravity', False))
+        stale = float(get('joint_state_timeout', 0.5))
+        if not math.isfinite(stale) or stale <= 0.0:
+            raise InvalidParameterError('joint_state_timeout', stale, 'must be > 0 [s]')
+        self.joint_state_timeout = stale
 
 
 class Served:
@@ -231,7 +254,11 @@ class DynamicsNode(Node):
         self._settings = None
         self._wrench = None
         self._reference = None
-        self._rejected = 0
+        self._stats = SampleStats(time.monotonic())
+        self._stale = False
+        self._last_state = None
+        self._log_after = {}
+        self._rejected_inputs = {'external_wrench': 0, 'reference_acceleration': 0}
         self._coerce_integer_overrides()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
@@ -251,6 +278,10 @@ class DynamicsNode(Node):
                                  OUTPUT_QOS)
         self.create_subscription(JointTrajectory, '~/reference_acceleration',
                                  self._on_reference, OUTPUT_QOS)
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        period = self.get_parameter('diagnostics_period').value
+        self.create_timer(period, self._publish_diagnostics)
+        self.create_timer(0.05, self._check_staleness)
         if self._served is None:
             self.create_subscription(String, 'robot_description', self._on_description,
                                      DESCRIPTION_QOS)
@@ -387,6 +418,11 @@ class DynamicsNode(Node):
                       'differentiated acceleration [Hz]', False, (1.0e-3, 1.0e5))
         self._declare('command_excludes_gravity', False, 'Leave g out of ~/effort_command, '
                       'for robots that compensate gravity themselves (Franka, UR)', False)
+        self._declare('joint_state_timeout', 0.5, 'joint_states older than this are stale: '
+                      'a warning and a diagnostic, nothing published from old data [s]',
+                      False, (1.0e-3, 3600.0))
+        self._declare('diagnostics_period', 1.0, 'Period of the /diagnostics report [s]',
+                      True, (1.0e-2, 3600.0))
 
     def _joints_or_none(self):
         return list(self._served.model.joint_names) if self._served else None
@@ -473,27 +509,27 @@ class DynamicsNode(Node):
         served = self._served
         if served is None:
             return
-        log = self.get_logger()
         frame = msg.header.frame_id
         fid = served.frame_ids.get(frame)
         if fid is None:
             if not frame:
-                log.warning('~/external_wrench rejected: empty header.frame_id; give the frame '
-                            f'whose axes it is in, e.g. {served.model.base_frame}',
-                            throttle_duration_sec=THROTTLE_S)
+                self._reject_input('external_wrench', 'wrench_frame_empty',
+                                   '~/external_wrench rejected: empty header.frame_id; give '
+                                   'the frame whose axes it is in, e.g. '
+                                   f'{served.model.base_frame}')
                 return
             try:
                 fid = served.model.frame_id(frame, 'external_wrench header.frame_id')
             except DynamicsError as err:
-                log.warning(f'~/external_wrench rejected: {err}',
-                            throttle_duration_sec=THROTTLE_S)
+                self._reject_input('external_wrench', 'wrench_frame_unknown',
+                                   f'~/external_wrench rejected: {err}')
                 return
             served.frame_ids[frame] = fid
         f, m = msg.wrench.force, msg.wrench.torque
         h = np.array((f.x, f.y, f.z, m.x, m.y, m.z))
         if not np.isfinite(h).all():
-            log.warning('~/external_wrench rejected: non-finite component',
-                        throttle_duration_sec=THROTTLE_S)
+            self._reject_input('external_wrench', 'wrench_non_finite',
+                               '~/external_wrench rejected: non-finite component')
             return
         self._wrench = (h, fid, time.monotonic())
 
@@ -513,8 +549,8 @@ class DynamicsNode(Node):
             if not np.isfinite(qdd).all():
                 raise SampleError('non-finite acceleration')
         except DynamicsError as err:
-            self.get_logger().warning(f'~/reference_acceleration rejected: {err}',
-                                      throttle_duration_sec=THROTTLE_S)
+            self._reject_input('reference_acceleration', 'reference',
+                               f'~/reference_acceleration rejected: {err}')
             return
         self._reference = qdd
 
@@ -528,6 +564,86 @@ class DynamicsNode(Node):
         t = stamp.sec + 1e-9 * stamp.nanosec
         return served.differentiator.update(t, np.zeros(served.model.n) if qd is None else qd)
 
+    # -- health ---------------------------------------------------------------------------
+
+    def _throttle(self, key):
+        """Say whether call site ``key`` may log now (at most once per THROTTLE_S).
+
+        rclpy's own ``throttle_duration_sec`` inspects the caller's frame on every call
+        (~0.5 ms measured here), which would make each rejected message cost more than a
+        computed one; this check costs a dictionary look-up.
+        """
+        now = time.monotonic()
+        if now < self._log_after.get(key, 0.0):
+            return False
+        self._log_after[key] = now + THROTTLE_S
+        return True
+
+    def _reject_input(self, topic, key, text):
+        self._rejected_inputs[topic] += 1
+        if self._throttle(key):
+            self.get_logger().warning(
+                f'{text} ({self._rejected_inputs[topic]} {topic} messages rejected so far)')
+
+    def _check_staleness(self):
+        last = self._stats.last_sample
+        if last is None or self._stale:
+            return
+        age = time.monotonic() - last
+        timeout = self._settings.joint_state_timeout
+        if age > timeout:
+            self._stale = True
+            if self._served is not None:
+                self._served.differentiator.reset()
+            self.get_logger().warning(
+                f'no joint_states for {age:.2f} s (joint_state_timeout {timeout} s): nothing '
+                'is published until a new sample arrives')
+
+    def _publish_diagnostics(self):
+        now = time.monotonic()
+        figures = self._stats.report(now)
+        served = self._served
+        name = self.get_fully_qualified_name()
+        inputs = DiagnosticStatus(name=f'{name}: joint_states', hardware_id=name)
+        age = figures['last_sample_age_s']
+        if served is None:
+            inputs.level, inputs.message = DiagnosticStatus.WARN, 'waiting for robot_description'
+        elif age is None:
+            inputs.level, inputs.message = DiagnosticStatus.WARN, 'no joint_states received yet'
+        elif self._stale:
+            inputs.level = DiagnosticStatus.WARN
+            inputs.message = f'stale: no joint_states for {age:.2f} s'
+        else:
+            inputs.level, inputs.message = DiagnosticStatus.OK, 'serving'
+        wrench = self._wrench
+        figures['wrench_age_s'] = None if wrench is None else now - wrench[2]
+        for topic, count in self._rejected_inputs.items():
+            figures[f'rejected_{topic}'] = count
+        inputs.values = [KeyValue(key=k, value='' if v is None else f'{v:.6g}'
+                                  if isinstance(v, float) else str(v))
+                         for k, v in figures.items()]
+        statuses = [inputs]
+        if served is not None:
+            model = DiagnosticStatus(name=f'{name}: model', hardware_id=served.model.source)
+            model.level, model.message = DiagnosticStatus.OK, 'no state yet'
+            values = {'source': served.model.source, 'joints': served.model.n,
+                      'base_frame': served.model.base_frame,
+                      'end_effector_frame': served.model.end_effector_frame}
+            state = self._last_state
+            if state is not None:
+                checks = model_checks(served.model, state.q, state.qd)
+                values.update(checks)
+                healthy = checks['b_positive_definite'] and \
+                    checks['skew_residual'] < SKEW_TOLERANCE
+                model.level = DiagnosticStatus.OK if healthy else DiagnosticStatus.ERROR
+                model.message = ('B(q) positive definite, Bdot - 2C skew-symmetric' if healthy
+                                 else 'model check failed at the latest state')
+            model.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+            statuses.append(model)
+        array_msg = DiagnosticArray(status=statuses)
+        array_msg.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(array_msg)
+
     # -- the hot path -----------------------------------------------------------------------
 
     def _on_joint_state(self, msg):
@@ -535,6 +651,7 @@ class DynamicsNode(Node):
         if served is None:
             return
         settings = self._settings
+        start = time.perf_counter()
         try:
             names = msg.name
             count = len(names)
@@ -560,14 +677,22 @@ class DynamicsNode(Node):
             terms = served.model.compute(q, qd, qdd, h_e, fid, settings.friction)
             if not math.isfinite(terms.tau.sum() + terms.B.sum() + terms.C.sum()
                                  + terms.kinetic + terms.potential):
-                raise SampleError('the result overflowed (non-finite); inputs too large')
+                raise SampleError('the result overflowed (non-finite); inputs too large',
+                                  'overflow')
         except DynamicsError as err:
-            self._rejected += 1
-            self.get_logger().warning(
-                f'joint_states sample rejected ({self._rejected} so far): {err}',
-                throttle_duration_sec=THROTTLE_S)
+            stats = self._stats
+            stats.reject(classify(err))
+            if self._throttle('joint_states'):
+                self.get_logger().warning(
+                    f'joint_states sample rejected ({stats.rejected_total} so far): {err}')
             return
         self._publish(msg.header, terms, served, settings)
+        now = time.monotonic()
+        self._stats.accept(now, time.perf_counter() - start)
+        self._last_state = terms
+        if self._stale:
+            self._stale = False
+            self.get_logger().info('joint_states resumed')
 
     def _publish(self, header, terms, served, settings):
         out = served.messages

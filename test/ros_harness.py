@@ -30,12 +30,25 @@ import sys
 import tempfile
 import time
 
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
+import numpy as np
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.msg import ParameterValue
+from rcl_interfaces.srv import GetParameters
+from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from manip_dynamics.dynamics_node import OUTPUT_TOPICS
 
 PROBE_COUNT = itertools.count()
+NODE = '/dynamics_node'
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -168,3 +181,177 @@ class Probe:
         """Forget everything received."""
         for messages in self.received.values():
             messages.clear()
+
+
+def topic(name, ns=NODE):
+    """Return the absolute name of a private output topic."""
+    return f'{ns}/{name}'
+
+
+def joint_state(names, q, qd=None, effort=None, stamp=(12, 345)):
+    """Build a JointState."""
+    msg = JointState()
+    msg.header.stamp = Time(sec=stamp[0], nanosec=stamp[1])
+    msg.header.frame_id = 'test'
+    msg.name = list(names)
+    msg.position = [float(x) for x in q]
+    if qd is not None:
+        msg.velocity = [float(x) for x in qd]
+    if effort is not None:
+        msg.effort = [float(x) for x in effort]
+    return msg
+
+
+def wrench(frame, values):
+    """Build a WrenchStamped in ``frame``."""
+    msg = WrenchStamped()
+    msg.header.frame_id = frame
+    f, m = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in values)
+    return msg
+
+
+def matrix(msg, n):
+    """Check a Float64MultiArray's n x n row-major layout and return the matrix."""
+    dims = msg.layout.dim
+    assert [d.label for d in dims] == ['rows', 'cols']
+    assert [d.size for d in dims] == [n, n]
+    assert [d.stride for d in dims] == [n * n, n]
+    assert msg.layout.data_offset == 0
+    assert len(msg.data) == n * n
+    return np.asarray(msg.data).reshape(n, n)
+
+
+class Session:
+    """A running node plus a probe subscribed to all of its outputs."""
+
+    def __init__(self, parameters, namespace=None, command_topic=True):
+        self.ns = f'/{namespace}/dynamics_node' if namespace else NODE
+        self.node = NodeProcess(parameters, namespace=namespace)
+        self.probe = Probe()
+        for name, msg_type in OUTPUT_TOPICS:
+            self.probe.subscribe(topic(name[2:], self.ns), msg_type)
+        prefix = f'/{namespace}' if namespace else ''
+        self.states = self.probe.publisher(f'{prefix}/joint_states', JointState)
+        self.wrenches = self.probe.publisher(topic('external_wrench', self.ns), WrenchStamped)
+        self.references = self.probe.publisher(topic('reference_acceleration', self.ns),
+                                               JointTrajectory)
+        self.probe.wait_matched(self.node)
+
+    def close(self):
+        """Stop the node (SIGINT) and the probe; return the node's exit code."""
+        try:
+            return self.node.stop()
+        finally:
+            self.probe.close()
+
+    def outputs(self, name):
+        """Messages received on output ``name``."""
+        return self.probe.received[topic(name, self.ns)]
+
+    def exchange(self, msg, timeout=10.0):
+        """Publish a JointState and return that sample's outputs, keyed by short name."""
+        self.probe.clear()
+        self.states.publish(msg)
+        stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+        def stamped(name):
+            return [m for m in self.outputs(name)
+                    if (m.header.stamp.sec, m.header.stamp.nanosec) == stamp]
+        self.probe.spin_until(lambda: stamped('torques'), timeout, '~/torques', self.node)
+        # ~/torques is published last: every other topic of the sample is out.
+        self.probe.spin_until(
+            lambda: all(stamped(n[2:]) if t is JointState else self.outputs(n[2:])
+                        for n, t in OUTPUT_TOPICS), timeout, 'every output topic', self.node)
+        out = {n[2:]: self.outputs(n[2:])[-1] for n, _ in OUTPUT_TOPICS}
+        for name, msg_type in OUTPUT_TOPICS:
+            if msg_type is JointState:
+                out[name[2:]] = stamped(name[2:])[-1]
+        return out
+
+    def publish_until_output(self, msg, timeout=10.0, quiet=0.3):
+        """Publish copies of ``msg`` until ~/torques answers (discovery), then let it drain.
+
+        Copies sent before the node's reader matched are lost, so the drain waits
+        for a quiet period with no answer rather than for a count.
+        """
+        self.probe.clear()
+        copy = [0]
+
+        def got():
+            if not self.outputs('torques'):
+                msg.header.stamp = Time(sec=0, nanosec=copy[0])
+                copy[0] += 1
+                self.states.publish(msg)
+                return False
+            return True
+        self.probe.spin_until(got, timeout, '~/torques', self.node)
+        last = {'count': -1, 'since': 0.0}
+
+        def drained():
+            count, now = len(self.outputs('torques')), time.monotonic()
+            if count != last['count']:
+                last.update(count=count, since=now)
+            return now - last['since'] > quiet
+        self.probe.spin_until(drained, timeout, 'the answers to drain', self.node)
+        self.probe.clear()
+
+    def service(self, srv_type, name):
+        """Return a ready client of one of the node's services."""
+        client = self.probe.node.create_client(srv_type, f'{self.ns}/{name}')
+        self.probe.spin_until(client.service_is_ready, 20.0, f'service {name}', self.node)
+        return client
+
+    def call(self, client, request, timeout=10.0):
+        """Call a service and return its response."""
+        future = client.call_async(request)
+        self.probe.spin_until(future.done, timeout, 'service response', self.node)
+        return future.result()
+
+    def set_parameters(self, **values):
+        """set_parameters on the node; return the list of SetParametersResult."""
+        client = self.service(SetParameters, 'set_parameters')
+        request = SetParameters.Request()
+        for name, value in values.items():
+            request.parameters.append(ParameterMsg(name=name.replace('__', '.'),
+                                                   value=parameter_value(value)))
+        return self.call(client, request).results
+
+    def get_parameters(self, *names):
+        """Return the values of ``names`` as Python objects."""
+        client = self.service(GetParameters, 'get_parameters')
+        request = GetParameters.Request(names=list(names))
+        return [python_value(v) for v in self.call(client, request).values]
+
+
+def parameter_value(value):
+    """Turn a Python value into an rcl_interfaces ParameterValue."""
+    pv = ParameterValue()
+    if isinstance(value, bool):
+        pv.type, pv.bool_value = ParameterType.PARAMETER_BOOL, value
+    elif isinstance(value, int):
+        pv.type, pv.integer_value = ParameterType.PARAMETER_INTEGER, value
+    elif isinstance(value, float):
+        pv.type, pv.double_value = ParameterType.PARAMETER_DOUBLE, value
+    elif isinstance(value, str):
+        pv.type, pv.string_value = ParameterType.PARAMETER_STRING, value
+    elif all(isinstance(v, str) for v in value):
+        pv.type, pv.string_array_value = ParameterType.PARAMETER_STRING_ARRAY, list(value)
+    elif all(isinstance(v, int) for v in value):
+        pv.type, pv.integer_array_value = ParameterType.PARAMETER_INTEGER_ARRAY, list(value)
+    else:
+        pv.type, pv.double_array_value = ParameterType.PARAMETER_DOUBLE_ARRAY, list(value)
+    return pv
+
+
+def python_value(pv):
+    """Turn a ParameterValue back into a Python value."""
+    return {
+        ParameterType.PARAMETER_BOOL: lambda: pv.bool_value,
+        ParameterType.PARAMETER_INTEGER: lambda: pv.integer_value,
+        ParameterType.PARAMETER_DOUBLE: lambda: pv.double_value,
+        ParameterType.PARAMETER_STRING: lambda: pv.string_value,
+        ParameterType.PARAMETER_STRING_ARRAY: lambda: list(pv.string_array_value),
+        ParameterType.PARAMETER_DOUBLE_ARRAY: lambda: list(pv.double_array_value),
+        ParameterType.PARAMETER_INTEGER_ARRAY: lambda: list(pv.integer_array_value),
+    }.get(pv.type, lambda: None)()

@@ -31,6 +31,7 @@ from manip_dynamics.dynamics_node import DynamicsNode
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NODE_INTERNAL_TOPICS = {'/rosout', '/parameter_events'}
+ABSOLUTE_TOPICS = {'/diagnostics'}
 ROS_OWN_PARAMETERS = {'use_sim_time', 'start_type_description_service'}
 TYPE_NAMES = {'STRING': 'string', 'BOOL': 'bool', 'DOUBLE': 'double',
               'STRING_ARRAY': 'string[]', 'DOUBLE_ARRAY': 'double[]'}
@@ -73,6 +74,8 @@ def nodes():
 
 def relative(name, node):
     """Write a topic name as the README does: ~/x for private, x for relative ones."""
+    if name in ABSOLUTE_TOPICS:
+        return name
     private = node.get_fully_qualified_name() + '/'
     if name.startswith(private):
         return '~/' + name[len(private):]

@@ -1,0 +1,116 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Health bookkeeping of the node, free of ROS: counters, timing and model checks.
+
+:class:`SampleStats` counts accepted and rejected samples (by reason) and the
+per-sample compute time over a reporting window; :func:`model_checks`
+verifies, at the latest state, two identities the controllers rely on: B(q)
+is positive definite, and Bdot - 2C is skew-symmetric (Bdot by a central
+difference along qd). The node publishes both on /diagnostics.
+"""
+
+import numpy as np
+
+from manip_dynamics.errors import DimensionError
+from manip_dynamics.errors import NonFiniteError
+from manip_dynamics.joint_index import MissingJointError
+
+#: Reasons a joint_states sample is rejected, as counted on /diagnostics.
+REJECT_REASONS = ('missing_joint', 'duplicate_joint', 'length_mismatch', 'non_finite',
+                  'overflow', 'other')
+
+
+def classify(err):
+    """Map an exception raised for a sample to one of REJECT_REASONS."""
+    if isinstance(err, MissingJointError):
+        return 'missing_joint' if err.missing else 'duplicate_joint'
+    if isinstance(err, NonFiniteError):
+        return 'non_finite'
+    if isinstance(err, DimensionError):
+        return 'length_mismatch'
+    reason = getattr(err, 'reason', None)
+    return reason if reason in REJECT_REASONS else 'other'
+
+
+class SampleStats:
+    """Counts and compute time of samples, totals plus a window reset at each report."""
+
+    def __init__(self, now):
+        self.accepted = 0
+        self.rejected = dict.fromkeys(REJECT_REASONS, 0)
+        self.last_sample = None
+        self._window_start = now
+        self._window_count = 0
+        self._compute_sum = 0.0
+        self._compute_max = 0.0
+
+    @property
+    def rejected_total(self):
+        """All rejected samples since start."""
+        return sum(self.rejected.values())
+
+    def accept(self, now, compute_seconds):
+        """Record an accepted sample received at ``now`` that took ``compute_seconds``."""
+        self.accepted += 1
+        self.last_sample = now
+        self._window_count += 1
+        self._compute_sum += compute_seconds
+        if compute_seconds > self._compute_max:
+            self._compute_max = compute_seconds
+
+    def reject(self, reason):
+        """Record a rejected sample."""
+        self.rejected[reason] += 1
+
+    def report(self, now):
+        """Return the window's figures (rate [Hz], compute mean/max [µs]) and start a new one."""
+        span = max(now - self._window_start, 1e-9)
+        count = self._window_count
+        figures = {
+            'input_rate_hz': count / span,
+            'compute_mean_us': 1e6 * self._compute_sum / count if count else 0.0,
+            'compute_max_us': 1e6 * self._compute_max,
+            'samples_accepted': self.accepted,
+            'samples_rejected': self.rejected_total,
+            'last_sample_age_s': None if self.last_sample is None else now - self.last_sample,
+        }
+        for reason, value in self.rejected.items():
+            figures[f'rejected.{reason}'] = value
+        self._window_start = now
+        self._window_count = 0
+        self._compute_sum = 0.0
+        self._compute_max = 0.0
+        return figures
+
+
+def model_checks(model, q, qd, eps=1e-6):
+    """Check B(q) > 0 and Bdot - 2C skew at (q, qd).
+
+    Returns:
+        dict with ``b_min_eigenvalue`` [kg·m^2], ``b_positive_definite`` (bool) and
+        ``skew_residual``: max |N + N^T| of N = Bdot - 2C, relative to 1 + max |C|.
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    B = model.inertia(q)
+    eigenvalues = np.linalg.eigvalsh(B)
+    C = model.coriolis_matrix(q, qd)
+    Bdot = (model.inertia(q + eps * qd) - model.inertia(q - eps * qd)) / (2.0 * eps)
+    N = Bdot - 2.0 * C
+    return {
+        'b_min_eigenvalue': float(eigenvalues[0]),
+        'b_positive_definite': bool(eigenvalues[0] > 0.0),
+        'skew_residual': float(np.abs(N + N.T).max() / (1.0 + np.abs(C).max())),
+    }
