@@ -1,8 +1,12 @@
 # manip_dynamics on the pip path: a virtualenv with ROS 2 Jazzy wheels, Pinocchio and
 # example-robot-data from PyPI. No ROS installation needed.
-#   make run              dynamics_node on the Panda config (ROBOT=ur5 for the UR5)
+#   make run              the live demo: dynamics_node on the Panda config, a demo joint-state
+#                         source and a live terminal view; Ctrl-C stops all (ROBOT=ur5: UR5)
+#   make node             only dynamics_node on config/$(ROBOT).yaml
+#   make plot             write dynamics_$(ROBOT).png: tau split into its terms, and the energies
 #   make test             the whole test suite
 #   make terms            print the dynamic terms of $(ROBOT) at a sample state
+#   make bench            benchmarks, ~6 min: writes BENCHMARKS.md (BENCH_ARGS=--quick: ~2 min)
 
 PYTHON ?= $(shell for p in python3.12 python3.11 python3; do \
             if $$p -c 'import sys; sys.exit(sys.version_info[:2] not in ((3, 11), (3, 12)))' >/dev/null 2>&1; then echo $$p; break; fi; done)
@@ -16,7 +20,7 @@ PYTEST_ARGS ?=
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export RCUTILS_COLORIZED_OUTPUT ?= 0
 
-.PHONY: venv run test terms lint clean
+.PHONY: venv run node plot test terms lint clean
 
 venv: $(STAMP)
 
@@ -29,7 +33,13 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	touch $(STAMP)
 
 run: $(STAMP)
+	$(BIN)/dynamics_demo --robot $(ROBOT)
+
+node: $(STAMP)
 	$(BIN)/dynamics_node --ros-args --params-file $(CONFIG)
+
+plot: $(STAMP)
+	$(BIN)/dynamics_plot --robot $(ROBOT) --output dynamics_$(ROBOT).png
 
 terms: $(STAMP)
 	$(BIN)/dynamics_terms --robot $(ROBOT)
@@ -37,8 +47,14 @@ terms: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest test $(PYTEST_ARGS)
 
+# Not part of `make test`: timing needs a quiet machine and minutes.
+BENCH_ARGS ?=
+.PHONY: bench
+bench: $(STAMP)
+	BENCH_COMMAND='make bench$(if $(BENCH_ARGS), BENCH_ARGS="$(BENCH_ARGS)")' $(BIN)/python -m bench.run $(BENCH_ARGS)
+
 lint: $(STAMP)
 	$(BIN)/python -m pytest test/test_flake8.py test/test_pep257.py test/test_copyright.py test/test_xmllint.py
 
 clean:
-	rm -rf $(VENV) build install log .pytest_cache
+	rm -rf $(VENV) build install log .pytest_cache dynamics_*.png

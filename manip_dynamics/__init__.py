@@ -17,8 +17,11 @@
 The ROS-free core lives in :mod:`manip_dynamics.dynamics` (the terms of
 tau = B(q) qdd + C(q, qd) qd + F_v qd + F_s sign(qd) + g(q) + J(q)^T h_e),
 :mod:`manip_dynamics.robot_model` (URDF / example-robot-data loading, joint
-selection), :mod:`manip_dynamics.friction` and :mod:`manip_dynamics.wrench`.
-The only module importing rclpy is :mod:`manip_dynamics.dynamics_node`.
+selection), :mod:`manip_dynamics.friction`, :mod:`manip_dynamics.wrench`,
+:mod:`manip_dynamics.trajectory` (the demo excitation) and
+:mod:`manip_dynamics.plot`. rclpy is imported only by the node,
+:mod:`manip_dynamics.dynamics_node`, and by the demo tools in
+:mod:`manip_dynamics.demo`.
 """
 
 from manip_dynamics.dynamics import DynamicsModel

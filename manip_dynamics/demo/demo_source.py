@@ -1,0 +1,254 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""demo_joint_states: a smooth joint-state stream and a switched wrench, to feed dynamics_node.
+
+Publishes sensor_msgs/JointState on ``joint_states`` at ``--rate`` Hz
+(default 500): every joint of the model follows the sum of sinusoids of
+:class:`manip_dynamics.trajectory.SinusoidTrajectory`, strictly inside its
+position limits, with ``velocity`` the analytic derivative of ``position``.
+Sample k is stamped with the time it describes, start + k / rate, taken
+from the node's clock, so a consumer's ``now - header.stamp`` is its latency.
+
+A timer drives the stream. When the executor wakes up late, every sample
+that came due meanwhile is published (at most :data:`MAX_BURST` at once), so
+the stream keeps its rate on average and its stamps stay evenly spaced; the
+rate actually achieved is checked every few seconds and a shortfall logged.
+
+It also publishes geometry_msgs/WrenchStamped on ``<node>/external_wrench``
+(``--node``, default ``dynamics_node``, i.e. ``/dynamics_node/external_wrench``
+in the root namespace): :data:`~manip_dynamics.trajectory.SAMPLE_WRENCH` in the
+model's base frame for ``--wrench-on`` seconds, then zeros for
+``--wrench-off`` seconds, and so on. Example::
+
+    demo_joint_states --robot ur5 --rate 1000 --ros-args -r __ns:=/right
+"""
+
+import argparse
+from array import array
+import signal
+import sys
+import time
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from rclpy.utilities import remove_ros_args
+from sensor_msgs.msg import JointState
+
+from manip_dynamics.dynamics import DynamicsModel
+from manip_dynamics.errors import DynamicsError
+from manip_dynamics.trajectory import SAMPLE_WRENCH
+from manip_dynamics.trajectory import SinusoidTrajectory
+from manip_dynamics.trajectory import wrench_is_on
+
+NODE_NAME = 'demo_joint_states'
+#: Most samples published in one timer callback when catching up.
+MAX_BURST = 50
+#: Period of the wrench messages [s]; well inside dynamics_node's default wrench_timeout.
+WRENCH_PERIOD = 0.05
+#: Period of the achieved-rate check [s].
+RATE_CHECK_PERIOD = 5.0
+THROTTLE_S = 10.0
+QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                 reliability=ReliabilityPolicy.RELIABLE)
+
+
+def stamp(ns):
+    """Return a builtin_interfaces/Time for a time in nanoseconds."""
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+class DemoJointStates(Node):
+    """Publishes the trajectory on joint_states and the switched wrench.
+
+    Args:
+        model: The :class:`DynamicsModel` whose joints and limits to use.
+        rate: Joint-state rate [Hz].
+        node: Name of the dynamics_node to send the wrench to.
+        wrench: h_e in the model's base frame while on [N, N·m], or None for
+            no wrench messages at all.
+        wrench_on: Seconds on per cycle [s].
+        wrench_off: Seconds off per cycle [s].
+    """
+
+    def __init__(self, model, rate=500.0, node='dynamics_node', wrench=SAMPLE_WRENCH,
+                 wrench_on=2.0, wrench_off=2.0, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._trajectory = SinusoidTrajectory.from_model(model)
+        self._msg = JointState()
+        self._msg.name = list(model.joint_names)
+        self._states = self.create_publisher(JointState, 'joint_states', QOS)
+        self._period_ns = max(1, int(round(1e9 / rate)))
+        self._rate = 1e9 / self._period_ns
+        self._start_ns = self.get_clock().now().nanoseconds
+        self._next = 0
+        self._skipped = 0
+        self._check = (time.monotonic(), 0)
+        #: Joint states per second over the last check period [Hz] (None before the first).
+        self.achieved_rate = None
+        self.create_timer(self._period_ns * 1e-9, self._on_timer)
+        self.create_timer(RATE_CHECK_PERIOD, self._check_rate)
+        self._wrenches = None
+        text = 'no wrench'
+        if wrench is not None:
+            self._h = np.array(wrench, dtype=float)
+            self._wrench_msg = WrenchStamped()
+            self._wrench_msg.header.frame_id = model.base_frame
+            self._cycle = (wrench_on, wrench_off)
+            self._wrenches = self.create_publisher(
+                WrenchStamped, f'{node.rstrip("/")}/external_wrench', QOS)
+            self.create_timer(WRENCH_PERIOD, self._on_wrench_timer)
+            values = ', '.join(f'{v:g}' for v in self._h)
+            text = (f'wrench [{values}] in {model.base_frame} on '
+                    f'{self._wrenches.topic_name}, {wrench_on:g} s on / {wrench_off:g} s off')
+        self.get_logger().info(
+            f'publishing {model.n} joints of {model.source} on {self._states.topic_name} at '
+            f'{self._rate:g} Hz; {text}')
+
+    @property
+    def published(self):
+        """Number of joint states published so far."""
+        return self._next - self._skipped
+
+    def _on_timer(self):
+        due = (self.get_clock().now().nanoseconds - self._start_ns) // self._period_ns
+        if due - self._next >= MAX_BURST:
+            # Far behind (a stalled process): drop the oldest, keep the stream current.
+            skip = due - self._next - MAX_BURST + 1
+            self._skipped += skip
+            self._next += skip
+        while self._next <= due:
+            self._publish_sample(self._next)
+            self._next += 1
+
+    def _publish_sample(self, k):
+        offset = k * self._period_ns
+        q, qd, _ = self._trajectory.sample(offset * 1e-9)
+        msg = self._msg
+        msg.header.stamp = stamp(self._start_ns + offset)
+        msg.position = array('d', q.tobytes())
+        msg.velocity = array('d', qd.tobytes())
+        self._states.publish(msg)
+
+    def _check_rate(self):
+        now = time.monotonic()
+        since, count = self._check
+        self._check = (now, self.published)
+        self.achieved_rate = (self.published - count) / (now - since)
+        if self.achieved_rate < 0.9 * self._rate:
+            self.get_logger().warning(
+                f'achieved {self.achieved_rate:.0f} Hz of {self._rate:g} Hz over the last '
+                f'{now - since:.1f} s ({self._skipped} samples skipped so far): the machine '
+                'is too busy for this rate', throttle_duration_sec=THROTTLE_S)
+
+    def _on_wrench_timer(self):
+        now = self.get_clock().now().nanoseconds
+        on = wrench_is_on((now - self._start_ns) * 1e-9, *self._cycle)
+        h = self._h if on else np.zeros(6)
+        msg = self._wrench_msg
+        msg.header.stamp = stamp(now)
+        f, m = msg.wrench.force, msg.wrench.torque
+        f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in h)
+        self._wrenches.publish(msg)
+
+
+def parse_args(argv):
+    """Parse the command line (without the ROS arguments)."""
+    parser = argparse.ArgumentParser(
+        prog='demo_joint_states', description=__doc__.split('\n')[0].split(': ', 1)[1],
+        epilog='ROS arguments (remapping, namespace) go after --ros-args.')
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument('--robot', default='panda', help='example-robot-data name (panda)')
+    source.add_argument('--urdf', help='URDF file path')
+    parser.add_argument('--joints', nargs='+', help='joint names (default: the arm chain)')
+    parser.add_argument('--rate', type=float, default=500.0, help='joint states per second '
+                        '[Hz] (default 500)')
+    parser.add_argument('--node', default='dynamics_node', help='dynamics_node to send the '
+                        'wrench to (default dynamics_node, relative to the namespace)')
+    parser.add_argument('--wrench', nargs=6, type=float, metavar='H', default=SAMPLE_WRENCH,
+                        help='h_e = fx fy fz mx my mz in the base frame [N, N·m] '
+                        f'(default {" ".join(f"{v:g}" for v in SAMPLE_WRENCH)})')
+    parser.add_argument('--no-wrench', action='store_true', help='publish no wrench')
+    parser.add_argument('--wrench-on', type=float, default=2.0, help='seconds on (2)')
+    parser.add_argument('--wrench-off', type=float, default=2.0, help='seconds off (2)')
+    parser.add_argument('--duration', type=float, help='stop after this many seconds')
+    args = parser.parse_args(argv)
+    if not args.rate > 0.0:
+        parser.error('--rate must be > 0')
+    if args.wrench_on < 0.0 or args.wrench_off < 0.0:
+        parser.error('--wrench-on and --wrench-off must be >= 0')
+    return args
+
+
+def load_model(args):
+    """Build the model named by --robot/--urdf and --joints."""
+    options = {'joints': args.joints}
+    if args.urdf:
+        return DynamicsModel.from_urdf_file(args.urdf, **options)
+    return DynamicsModel.from_robot_name(args.robot, **options)
+
+
+def main(args=None):
+    """Publish until SIGINT/SIGTERM or --duration (exit 0); exit 2 on a bad model."""
+    argv = list(sys.argv if args is None else args)
+    options = parse_args(remove_ros_args(argv)[1:])
+    try:
+        model = load_model(options)
+    except DynamicsError as err:
+        print(f'demo_joint_states: {err}', file=sys.stderr)
+        return 2
+    try:
+        return _run(argv, model, options)
+    except KeyboardInterrupt:
+        return 0
+
+
+def _run(argv, model, options):
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = DemoJointStates(model, options.rate, options.node,
+                               None if options.no_wrench else options.wrench,
+                               options.wrench_on, options.wrench_off)
+        if options.duration is None:
+            rclpy.spin(node)
+        else:
+            deadline = time.monotonic() + options.duration
+            while time.monotonic() < deadline:
+                rclpy.spin_once(node, timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        # A signal shuts the context down between two steps of the executor,
+        # which may then fail (e.g. 'the given context is not valid'): a stop too.
+        if rclpy.ok():
+            raise
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

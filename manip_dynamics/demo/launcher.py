@@ -1,0 +1,255 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""dynamics_demo: dynamics_node, a demo joint-state source and the live view, together.
+
+What ``make run`` starts. Three child processes, with this Python:
+
+1. ``dynamics_node --ros-args --params-file <robot>.yaml``, the file taken from
+   the source tree's ``config/``, else from the package's share directory
+   (found through the ament index after sourcing a colcon install, or under
+   this Python's prefix after a pip install);
+2. ``demo_joint_states`` on the model that file names (robot_model,
+   urdf_path or robot_description, and joints), at ``--rate`` Hz;
+3. ``dynamics_live_view``, printing to this process's standard output.
+
+With ``--namespace NS`` all three run in /NS (the parameters are then keyed
+by /NS/dynamics_node). Ctrl-C or SIGTERM stops them in order, source, view,
+node, each with SIGTERM, and exits 0 once every one has stopped cleanly.
+If one of them exits by itself, the others are stopped and the exit code
+is 1. The children are in sessions of their own, so a terminal's Ctrl-C
+reaches them once, through this process, and they get SIGTERM should this
+process die. Example::
+
+    dynamics_demo --robot ur5 --rate 1000
+"""
+
+import argparse
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import yaml
+
+import manip_dynamics
+
+PACKAGE = 'manip_dynamics'
+NODE_NAME = 'dynamics_node'
+#: How long each child may take to stop before it is killed [s].
+STOP_TIMEOUT = 10.0
+#: Exit codes of a child that count as a clean stop: rclpy's handler (0), or
+#: the signal itself when it came before the child had set rclpy up.
+CLEAN_EXITS = (0, -signal.SIGTERM)
+PR_SET_PDEATHSIG = 1
+
+
+class LaunchError(RuntimeError):
+    """The demo cannot be started as asked."""
+
+
+def config_directories():
+    """Yield the directories that may hold the package's config/*.yaml, in search order."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(manip_dynamics.__file__)))
+    if os.path.isfile(os.path.join(root, 'package.xml')):
+        yield os.path.join(root, 'config')
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        yield os.path.join(get_package_share_directory(PACKAGE), 'config')
+    except (ImportError, KeyError, LookupError, OSError, ValueError):
+        pass  # no ament index: not a sourced ROS 2 / colcon install
+    yield os.path.join(sys.prefix, 'share', PACKAGE, 'config')
+
+
+def find_config(robot):
+    """Return the path of <robot>.yaml; raise LaunchError naming where it looked."""
+    searched = []
+    for directory in config_directories():
+        path = os.path.join(directory, f'{robot}.yaml')
+        if os.path.isfile(path):
+            return path
+        searched.append(directory)
+    available = sorted({os.path.splitext(f)[0] for d in searched if os.path.isdir(d)
+                        for f in os.listdir(d) if f.endswith('.yaml')})
+    raise LaunchError(f'no config for robot {robot!r} in {", ".join(searched)}'
+                      + (f'; available: {", ".join(available)}' if available else ''))
+
+
+def node_parameters(config):
+    """Return dynamics_node's ros__parameters from a --params-file."""
+    with open(config, encoding='utf-8') as stream:
+        content = yaml.safe_load(stream) or {}
+    for key, value in content.items():
+        name = str(key).rstrip('/').rsplit('/', 1)[-1]
+        if name in (NODE_NAME, '**') and isinstance(value, dict) and \
+                'ros__parameters' in value:
+            return value['ros__parameters'] or {}
+    raise LaunchError(f'{config}: no {NODE_NAME}: ros__parameters: section')
+
+
+def source_options(parameters, directory):
+    """Return demo_joint_states options naming the model the node will serve."""
+    options = []
+    if parameters.get('robot_description'):
+        path = os.path.join(directory, 'robot_description.urdf')
+        with open(path, 'w', encoding='utf-8') as stream:
+            stream.write(parameters['robot_description'])
+        options += ['--urdf', path]
+    elif parameters.get('urdf_path'):
+        options += ['--urdf', parameters['urdf_path']]
+    elif parameters.get('use_robot_description_topic'):
+        raise LaunchError('the config waits for the robot_description topic; the demo '
+                          'source needs robot_model, urdf_path or robot_description')
+    else:
+        options += ['--robot', parameters.get('robot_model') or 'panda']
+    if parameters.get('joints'):
+        options += ['--joints'] + [str(j) for j in parameters['joints']]
+    return options
+
+
+def _die_with_launcher():
+    """In a child, before exec: ask Linux for SIGTERM when the launcher dies."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (AttributeError, OSError):
+        pass  # not Linux: the launcher still stops its children on every normal exit
+
+
+class Child:
+    """One child process: a module of this package run with this Python."""
+
+    def __init__(self, name, module, arguments):
+        self.name = name
+        self.argv = [sys.executable, '-m', module] + list(arguments)
+        self.proc = subprocess.Popen(self.argv, start_new_session=True,
+                                     preexec_fn=_die_with_launcher)
+        say(f'started {name} (pid {self.proc.pid})')
+
+    def stop(self, timeout=STOP_TIMEOUT):
+        """Send SIGTERM, wait, kill after ``timeout``; return True for a clean stop."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+                say(f'{self.name} did not stop within {timeout:g} s: killed')
+                return False
+        if self.proc.returncode not in CLEAN_EXITS:
+            say(f'{self.name} exited with code {self.proc.returncode}')
+            return False
+        return True
+
+
+def say(text):
+    """Print one line of the launcher's own on standard error."""
+    print(f'dynamics_demo: {text}', file=sys.stderr, flush=True)
+
+
+def parse_args(argv):
+    """Parse the command line."""
+    parser = argparse.ArgumentParser(
+        prog='dynamics_demo', description=__doc__.split('\n')[0].split(': ', 1)[1])
+    parser.add_argument('--robot', default='panda',
+                        help='config/<robot>.yaml to serve: panda or ur5 (default panda)')
+    parser.add_argument('--config', help='a --params-file to serve instead of the robot one')
+    parser.add_argument('--namespace', default='', help='run all three in this namespace')
+    parser.add_argument('--rate', type=float, default=500.0,
+                        help='joint states per second [Hz] (default 500)')
+    parser.add_argument('--refresh', type=float, default=4.0,
+                        help='live view tables per second [Hz] (default 4)')
+    parser.add_argument('--acceleration-source', choices=('zero', 'topic', 'differentiate'),
+                        help="override the config's acceleration_source")
+    return parser.parse_args(argv)
+
+
+def start(args, directory, children):
+    """Start node, view and source, appending each to ``children`` as it starts."""
+    config = args.config or find_config(args.robot)
+    parameters = node_parameters(config)
+    namespace = args.namespace.strip('/')
+    ros_args = ['--ros-args'] + (['-r', f'__ns:=/{namespace}'] if namespace else [])
+    params_file = config
+    if namespace:
+        # A file keyed 'dynamics_node:' does not reach /NS/dynamics_node.
+        params_file = os.path.join(directory, 'parameters.yaml')
+        with open(params_file, 'w', encoding='utf-8') as stream:
+            yaml.safe_dump({f'/{namespace}/{NODE_NAME}': {'ros__parameters': parameters}},
+                           stream)
+    say(f'serving {config}' + (f' in /{namespace}' if namespace else ''))
+    node_args = ros_args + ['--params-file', params_file]
+    if args.acceleration_source:
+        node_args += ['-p', f'acceleration_source:={args.acceleration_source}']
+    source_args = source_options(parameters, directory)
+    children.append(Child(NODE_NAME, f'{PACKAGE}.dynamics_node', node_args))
+    children.append(Child('dynamics_live_view', f'{PACKAGE}.demo.live_view',
+                          ['--refresh', str(args.refresh), '--node', NODE_NAME] + ros_args))
+    children.append(Child('demo_joint_states', f'{PACKAGE}.demo.demo_source',
+                          source_args + ['--rate', str(args.rate), '--node', NODE_NAME]
+                          + ros_args))
+
+
+def supervise(children, stop):
+    """Wait for a signal (return 0) or a child exiting by itself (return 1)."""
+    while not stop:
+        for child in children:
+            code = child.proc.poll()
+            if code is not None:
+                say(f'{child.name} exited by itself with code {code}; stopping the others')
+                return 1
+        time.sleep(0.1)
+    return 0
+
+
+def main(argv=None):
+    """Run the demo until Ctrl-C/SIGTERM (exit 0); exit 1 if a part failed, 2 on bad input."""
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    if not (args.rate > 0.0 and args.refresh > 0.0):
+        say('--rate and --refresh must be > 0')
+        return 2
+    stop = []
+    previous = {sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    children = []
+    try:
+        with tempfile.TemporaryDirectory(prefix='dynamics_demo_') as directory:
+            try:
+                start(args, directory, children)
+            except (LaunchError, OSError, yaml.YAMLError) as err:
+                say(str(err))
+                for child in reversed(children):
+                    child.stop()
+                return 2
+            code = supervise(children, stop)
+            # Source first: with its input gone the node is idle when it is stopped.
+            clean = all([child.stop() for child in reversed(children)])
+            if code == 0 and clean:
+                say('stopped')
+            return code if clean else 1
+    finally:
+        for child in children:
+            if child.proc.poll() is None:
+                child.proc.kill()
+                child.proc.wait()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

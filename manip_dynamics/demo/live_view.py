@@ -1,0 +1,245 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""dynamics_live_view: a terminal table of a running dynamics_node's outputs.
+
+Subscribes to ``<node>/torques`` and the term topics (``gravity_torques``,
+``coriolis_torques``, ``friction_torques``, ``external_torques``, ``energy``)
+and, ``--refresh`` times a second, prints per joint q, qd, g, C qd, friction,
+J^T h_e, the inertial remainder B qdd = tau - (the others), and tau, all
+taken from one sample (the newest whose every term has arrived). Above the
+table: the node's measured rate (``~/torques`` messages per second over the
+last ``--window`` seconds, i.e. the input rate it keeps up with) and its
+latency, now - header.stamp of ``~/torques`` (meaningful when the source
+stamps joint states with the current time, as demo_joint_states does).
+
+On a terminal the table is redrawn in place (ANSI home + clear); otherwise,
+e.g. piped to a file, each refresh prints a plain block followed by a blank
+line. Example::
+
+    dynamics_live_view --node /right/dynamics_node --refresh 2
+"""
+
+import argparse
+from collections import deque
+from collections import OrderedDict
+import signal
+import sys
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from rclpy.utilities import remove_ros_args
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+NODE_NAME = 'dynamics_live_view'
+#: JointState topics of the node, with the column each one fills.
+TERM_TOPICS = (('gravity_torques', 'g'), ('coriolis_torques', 'C qd'),
+               ('friction_torques', 'friction'), ('external_torques', 'J^T h_e'))
+#: Columns of the table: (title, unit).
+COLUMNS = (('q', '[rad]'), ('qd', '[rad/s]'), ('g', '[N·m]'), ('C qd', '[N·m]'),
+           ('friction', '[N·m]'), ('J^T h_e', '[N·m]'), ('B qdd', '[N·m]'), ('tau', '[N·m]'))
+#: Samples kept while waiting for all of their terms to arrive.
+PENDING = 32
+#: A latency beyond this says the stamps are not the current time [s].
+PLAUSIBLE_LATENCY = 60.0
+QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                 reliability=ReliabilityPolicy.RELIABLE)
+CLEAR = '\x1b[H\x1b[J'
+
+
+def stamp_ns(msg):
+    """Return a message's header stamp in nanoseconds."""
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def format_table(names, rows, width=11):
+    """Return the joint table: names and one row of :data:`COLUMNS` values per joint."""
+    name_width = max([len('joint')] + [len(n) for n in names]) + 2
+    lines = ['joint'.ljust(name_width) + ''.join(t.rjust(width) for t, _ in COLUMNS),
+             ''.ljust(name_width) + ''.join(u.rjust(width) for _, u in COLUMNS)]
+    for name, row in zip(names, rows):
+        lines.append(name.ljust(name_width) + ''.join(f'{v:{width}.3f}' for v in row))
+    return lines
+
+
+class LiveView(Node):
+    """Collects the node's outputs and prints the table on a timer.
+
+    Args:
+        node: Name of the dynamics_node (relative names resolve in this node's namespace).
+        refresh: Tables per second [Hz].
+        window: Span of the rate and latency statistics [s].
+        count: Stop (rclpy shutdown) after this many tables with data; 0: never.
+        stream: Where to print (default sys.stdout).
+    """
+
+    def __init__(self, node='dynamics_node', refresh=4.0, window=1.0, count=0, stream=None,
+                 **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._stream = stream or sys.stdout
+        self._tty = self._stream.isatty()
+        self._window = window
+        self._count = count
+        self._printed = 0
+        self._samples = OrderedDict()
+        self._arrivals = deque()
+        self._energy = None
+        prefix = node.rstrip('/')
+        self._torques = self.create_subscription(JointState, f'{prefix}/torques',
+                                                 self._on_torques, QOS)
+        self.watched = self._torques.topic_name.rsplit('/', 1)[0]
+        for topic, column in TERM_TOPICS:
+            self.create_subscription(JointState, f'{prefix}/{topic}',
+                                     lambda msg, column=column: self._store(column, msg), QOS)
+        self.create_subscription(Float64MultiArray, f'{prefix}/energy', self._on_energy, QOS)
+        self.create_timer(1.0 / refresh, self._render)
+
+    def _store(self, column, msg):
+        key = stamp_ns(msg)
+        entry = self._samples.get(key)
+        if entry is None:
+            entry = self._samples[key] = {}
+            if len(self._samples) > PENDING:
+                self._samples.popitem(last=False)
+        entry[column] = msg
+
+    def _on_torques(self, msg):
+        now = self.get_clock().now().nanoseconds
+        self._arrivals.append((time.monotonic(), (now - stamp_ns(msg)) * 1e-9))
+        self._store('tau', msg)
+
+    def _on_energy(self, msg):
+        self._energy = msg
+
+    def statistics(self):
+        """Return (rate [Hz], mean latency [s], max latency [s]) over the window."""
+        now = time.monotonic()
+        arrivals = self._arrivals
+        while arrivals and arrivals[0][0] < now - self._window:
+            arrivals.popleft()
+        if not arrivals:
+            return 0.0, None, None
+        latency = np.array([a[1] for a in arrivals])
+        return len(arrivals) / self._window, float(latency.mean()), float(latency.max())
+
+    def newest_complete(self):
+        """Return the newest sample whose tau and every term arrived, or None."""
+        needed = ['tau'] + [column for _, column in TERM_TOPICS]
+        for entry in reversed(self._samples.values()):
+            if all(column in entry for column in needed):
+                return entry
+        return None
+
+    def block(self):
+        """Return the text of one refresh (no trailing newline)."""
+        rate, mean, worst = self.statistics()
+        head = f'{NODE_NAME}: {self.watched}  input {rate:.1f} Hz'
+        if mean is None:
+            head += '  latency -'
+        elif abs(mean) > PLAUSIBLE_LATENCY:
+            head += '  latency n/a (stamps are not the current time)'
+        else:
+            head += f'  latency {mean * 1e3:.2f} ms (max {worst * 1e3:.2f} ms)'
+        if self._energy is not None and len(self._energy.data) >= 2:
+            energy = self._energy.data
+            head += f'  T {energy[0]:.3f} J  U {energy[1]:.3f} J'
+        sample = self.newest_complete()
+        if sample is None:
+            return (f'{head}\nwaiting for {self._torques.topic_name} and its terms '
+                    '(is dynamics_node running and joint_states published?)')
+        tau = sample['tau']
+        terms = {column: np.asarray(sample[column].effort) for _, column in TERM_TOPICS}
+        effort = np.asarray(tau.effort)
+        inertial = effort - sum(terms.values())
+        columns = [np.asarray(tau.position), np.asarray(tau.velocity), terms['g'],
+                   terms['C qd'], terms['friction'], terms['J^T h_e'], inertial, effort]
+        rows = np.column_stack(columns)
+        return '\n'.join([head] + format_table(list(tau.name), rows))
+
+    def _render(self):
+        text = self.block()
+        has_data = not text.split('\n', 2)[1].startswith('waiting')
+        try:
+            self._stream.write(CLEAR + text + '\n' if self._tty else text + '\n\n')
+            self._stream.flush()
+        except BrokenPipeError:
+            self.context.try_shutdown()
+            return
+        if has_data:
+            self._printed += 1
+            if self._count and self._printed >= self._count:
+                self.context.try_shutdown()
+
+
+def parse_args(argv):
+    """Parse the command line (without the ROS arguments)."""
+    parser = argparse.ArgumentParser(
+        prog='dynamics_live_view', description=__doc__.split('\n')[0].split(': ', 1)[1],
+        epilog='ROS arguments (remapping, namespace) go after --ros-args.')
+    parser.add_argument('--node', default='dynamics_node', help='the dynamics_node to watch, '
+                        'e.g. /right/dynamics_node (default dynamics_node, relative to the '
+                        'namespace)')
+    parser.add_argument('--refresh', type=float, default=4.0,
+                        help='tables per second [Hz] (default 4)')
+    parser.add_argument('--window', type=float, default=1.0,
+                        help='span of the rate and latency statistics [s] (default 1)')
+    parser.add_argument('--count', type=int, default=0,
+                        help='exit after this many tables with data (default 0: never)')
+    args = parser.parse_args(argv)
+    if not (args.refresh > 0.0 and args.window > 0.0) or args.count < 0:
+        parser.error('--refresh and --window must be > 0, --count >= 0')
+    return args
+
+
+def main(args=None):
+    """Print tables until SIGINT/SIGTERM or --count (exit 0)."""
+    argv = list(sys.argv if args is None else args)
+    options = parse_args(remove_ros_args(argv)[1:])
+    try:
+        return _run(argv, options)
+    except KeyboardInterrupt:
+        return 0
+
+
+def _run(argv, options):
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = LiveView(options.node, options.refresh, options.window, options.count)
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        # A signal shuts the context down between two steps of the executor,
+        # which may then fail (e.g. 'the given context is not valid'): a stop too.
+        if rclpy.ok():
+            raise
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

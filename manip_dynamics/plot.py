@@ -1,0 +1,305 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""dynamics_plot: tau along a trajectory, split into its terms, and the energies, as a PNG.
+
+One panel per joint shows tau and its contributions, inertial B qdd,
+Coriolis C qd, gravity g, friction and external J^T h_e; the last panel
+shows the kinetic and potential energy. The data comes from one of:
+
+* the core, offline, along a generated smooth trajectory (no ROS needed)::
+
+      dynamics_plot --robot panda --duration 10 --output dynamics_panda.png
+
+* a recording of a running dynamics_node's topics (``dynamics_record``)::
+
+      dynamics_plot --from-recording recording.npz --output recording.png
+
+* a recording made on the spot (runs ``dynamics_record`` for SECONDS)::
+
+      dynamics_plot --record 5 --output live.png
+
+Whatever the source, the plotted terms are :data:`TERMS` and they add up
+to tau sample by sample. Drawing uses matplotlib's Agg canvas: no display.
+"""
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+import numpy as np
+
+from manip_dynamics.dynamics import DynamicsModel
+from manip_dynamics.errors import DynamicsError
+from manip_dynamics.friction import Friction
+from manip_dynamics.trajectory import SAMPLE_WRENCH
+from manip_dynamics.trajectory import SinusoidTrajectory
+from manip_dynamics.trajectory import wrench_is_on
+
+#: The contributions of tau, in plotting order: (data key, label, colour).
+TERMS = (
+    ('inertial', 'inertial B qdd', 'tab:blue'),
+    ('coriolis', 'Coriolis C qd', 'tab:orange'),
+    ('gravity', 'gravity g', 'tab:green'),
+    ('friction', 'friction', 'tab:red'),
+    ('external', 'external J^T h_e', 'tab:purple'),
+)
+#: Per-sample arrays (N x n) every data set holds, besides t, kinetic, potential.
+JOINT_ARRAYS = ('q', 'qd', 'tau') + tuple(key for key, _, _ in TERMS)
+TAU_LABEL = 'tau'
+
+
+class RecordingError(ValueError):
+    """A recording file is missing, unreadable or inconsistent."""
+
+
+def trajectory_data(model, duration=10.0, rate=200.0, friction=None, wrench=SAMPLE_WRENCH,
+                    wrench_on=2.0, wrench_off=2.0, trajectory=None):
+    """Compute every term along a smooth trajectory with the core.
+
+    Args:
+        model: A :class:`DynamicsModel`.
+        duration: Length of the trajectory [s].
+        rate: Samples per second [Hz].
+        friction: A :class:`Friction` (default: none).
+        wrench: h_e in base axes [N, N·m] applied while switched on, or None.
+        wrench_on: Seconds on per cycle [s].
+        wrench_off: Seconds off per cycle [s].
+        trajectory: A :class:`SinusoidTrajectory` (default: inside the model's limits).
+
+    Returns:
+        dict: ``t`` (N,) [s], ``joint_names``, the N x n arrays of
+        :data:`JOINT_ARRAYS` plus ``qdd``, ``kinetic`` and ``potential`` (N,) [J].
+    """
+    trajectory = trajectory or SinusoidTrajectory.from_model(model)
+    t = np.arange(int(round(duration * rate)) + 1) / rate
+    q, qd, qdd = trajectory.sample(t)
+    on = wrench_is_on(t, wrench_on, wrench_off) if wrench is not None else np.zeros(t.size, bool)
+    n = model.n
+    out = {key: np.empty((t.size, n)) for key in JOINT_ARRAYS}
+    kinetic = np.empty(t.size)
+    potential = np.empty(t.size)
+    for k in range(t.size):
+        terms = model.compute(q[k], qd[k], qdd[k], wrench if on[k] else None, None, friction)
+        out['q'][k] = terms.q
+        out['qd'][k] = terms.qd
+        out['tau'][k] = terms.tau
+        out['inertial'][k] = terms.B @ terms.qdd
+        out['coriolis'][k] = terms.coriolis
+        out['gravity'][k] = terms.g
+        out['friction'][k] = terms.friction
+        out['external'][k] = terms.external
+        kinetic[k] = terms.kinetic
+        potential[k] = terms.potential
+    out.update(t=t, qdd=qdd, kinetic=kinetic, potential=potential,
+               joint_names=list(model.joint_names), source=model.source)
+    return out
+
+
+def load_recording(path):
+    """Read a ``dynamics_record`` .npz into the same dict as :func:`trajectory_data`.
+
+    The inertial part is recomputed as tau minus every other term, so the
+    contributions add up to tau whatever the recorder stored.
+
+    Raises:
+        RecordingError: the file is missing, lacks an array or sizes disagree.
+    """
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            raw = {key: npz[key] for key in npz.files}
+    except (OSError, ValueError) as err:
+        raise RecordingError(f'{path}: cannot read a .npz recording ({err})') from err
+    required = ('t', 'joint_names', 'q', 'qd', 'tau', 'coriolis', 'gravity', 'friction',
+                'external', 'kinetic', 'potential')
+    missing = [key for key in required if key not in raw]
+    if missing:
+        raise RecordingError(f'{path}: not a dynamics_record file, missing {missing}')
+    t = np.asarray(raw['t'], dtype=float).reshape(-1)
+    names = [str(name) for name in raw['joint_names']]
+    if t.size < 2:
+        raise RecordingError(f'{path}: {t.size} samples; need at least 2')
+    data = {'t': t, 'joint_names': names,
+            'source': str(raw['node']) if 'node' in raw else os.path.basename(path)}
+    for key in ('q', 'qd', 'tau', 'coriolis', 'gravity', 'friction', 'external'):
+        value = np.asarray(raw[key], dtype=float)
+        if value.shape != (t.size, len(names)):
+            raise RecordingError(f'{path}: {key} has shape {value.shape}, expected '
+                                 f'{(t.size, len(names))} (samples x joints)')
+        data[key] = value
+    for key in ('kinetic', 'potential'):
+        value = np.asarray(raw[key], dtype=float).reshape(-1)
+        if value.size != t.size:
+            raise RecordingError(f'{path}: {key} has {value.size} samples, t has {t.size}')
+        data[key] = value
+    data['inertial'] = data['tau'] - (data['coriolis'] + data['gravity'] + data['friction']
+                                      + data['external'])
+    if 'qdd' in raw:
+        data['qdd'] = np.asarray(raw['qdd'], dtype=float)
+    return data
+
+
+def make_figure(data, title=None):
+    """Draw tau and its contributions per joint, and the energies; return the Figure.
+
+    Each joint's axes hold one line per entry of :data:`TERMS` (labelled as
+    there) and one labelled :data:`TAU_LABEL`.
+    """
+    names = data['joint_names']
+    n = len(names)
+    t = data['t']
+    columns = 2 if n > 3 else 1
+    rows = -(-(n + 1) // columns)
+    fig = Figure(figsize=(7.0 * columns, 2.4 * rows + 0.8), dpi=100, layout='constrained')
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, columns, sharex=True, squeeze=False).reshape(-1)
+    for i, name in enumerate(names):
+        ax = axes[i]
+        for key, label, colour in TERMS:
+            ax.plot(t, data[key][:, i], color=colour, linewidth=1.0, label=label)
+        ax.plot(t, data['tau'][:, i], color='black', linewidth=1.8, label=TAU_LABEL)
+        ax.axhline(0.0, color='0.7', linewidth=0.6, zorder=0)
+        ax.set_title(name, fontsize=10)
+        ax.set_ylabel('torque [N·m]')
+        ax.grid(True, linewidth=0.3)
+    energy = axes[n]
+    energy.plot(t, data['potential'], color='tab:brown', label='potential U')
+    energy.set_ylabel('U [J]', color='tab:brown')
+    energy.set_title('energy', fontsize=10)
+    energy.grid(True, linewidth=0.3)
+    kinetic = energy.twinx()
+    kinetic.plot(t, data['kinetic'], color='tab:cyan', label='kinetic T')
+    kinetic.set_ylabel('T [J]', color='tab:cyan')
+    energy.legend(handles=energy.get_lines() + kinetic.get_lines(), loc='upper right',
+                  fontsize=8)
+    for ax in axes[n + 1:]:
+        ax.set_visible(False)
+    for ax in axes[max(0, n + 1 - columns):n + 1]:
+        ax.set_xlabel('t [s]')
+        ax.xaxis.set_tick_params(labelbottom=True)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc='outside lower center', ncols=len(labels), fontsize=9)
+    fig.suptitle(title or f'tau = B qdd + C qd + g + friction + J^T h_e: '
+                 f'{data.get("source", "")}', fontsize=11)
+    return fig
+
+
+def write_png(data, output, title=None):
+    """Draw :func:`make_figure` into the PNG file ``output``."""
+    directory = os.path.dirname(os.path.abspath(output))
+    os.makedirs(directory, exist_ok=True)
+    make_figure(data, title).savefig(output, format='png')
+
+
+def record(seconds, node, output, timeout):
+    """Run ``dynamics_record`` for ``seconds`` into ``output``; raise RecordingError on failure."""
+    command = [sys.executable, '-m', 'manip_dynamics.demo.recorder', '--duration', str(seconds),
+               '--node', node, '--output', output, '--timeout', str(timeout)]
+    done = subprocess.run(command)
+    if done.returncode != 0:
+        raise RecordingError(f'dynamics_record exited with {done.returncode}')
+
+
+def parse_args(argv):
+    """Parse the command line."""
+    parser = argparse.ArgumentParser(
+        prog='dynamics_plot', description=__doc__.split('\n')[0].split(': ', 1)[1])
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument('--robot', help='example-robot-data name, offline (default: panda)')
+    source.add_argument('--urdf', help='URDF file path, offline')
+    source.add_argument('--from-recording', metavar='NPZ',
+                        help='plot a dynamics_record .npz file')
+    source.add_argument('--record', type=float, metavar='SECONDS',
+                        help='record a running dynamics_node for SECONDS, then plot')
+    parser.add_argument('--joints', nargs='+', help='joint names, offline (default: arm chain)')
+    parser.add_argument('--duration', type=float, default=10.0,
+                        help='trajectory length, offline [s] (default 10)')
+    parser.add_argument('--rate', type=float, default=200.0,
+                        help='samples per second, offline [Hz] (default 200)')
+    parser.add_argument('--viscous', nargs='+', type=float, help='F_v per joint, offline')
+    parser.add_argument('--coulomb', nargs='+', type=float, help='F_s per joint, offline')
+    parser.add_argument('--no-wrench', action='store_true',
+                        help='offline: no switched sample wrench')
+    parser.add_argument('--node', default='/dynamics_node',
+                        help='--record: full name of the node (default /dynamics_node)')
+    parser.add_argument('--timeout', type=float, default=30.0,
+                        help='--record: how long to wait for the node [s] (default 30)')
+    parser.add_argument('--save-recording', metavar='NPZ',
+                        help='--record: keep the recording in this file')
+    parser.add_argument('--output', '-o', help='PNG to write (default dynamics_<robot>.png)')
+    args = parser.parse_args(argv)
+    if args.duration <= 0.0 or args.rate <= 0.0:
+        parser.error('--duration and --rate must be > 0')
+    if args.record is not None and args.record <= 0.0:
+        parser.error('--record needs SECONDS > 0')
+    return args
+
+
+def offline_data(args):
+    """Build the model named on the command line and compute its trajectory data."""
+    options = {'joints': args.joints}
+    if args.urdf:
+        model = DynamicsModel.from_urdf_file(args.urdf, **options)
+    else:
+        model = DynamicsModel.from_robot_name(args.robot or 'panda', **options)
+    friction = None
+    if args.viscous or args.coulomb:
+        n = model.n
+        friction = Friction(args.viscous or np.zeros(n), args.coulomb or np.zeros(n),
+                            names=model.joint_names)
+    return trajectory_data(model, args.duration, args.rate, friction,
+                           None if args.no_wrench else SAMPLE_WRENCH)
+
+
+def default_output(args):
+    """Name the PNG after the robot, URDF or recording."""
+    if args.from_recording:
+        return os.path.splitext(args.from_recording)[0] + '.png'
+    if args.record is not None:
+        return 'dynamics_recording.png'
+    if args.urdf:
+        return f'dynamics_{os.path.splitext(os.path.basename(args.urdf))[0]}.png'
+    return f'dynamics_{args.robot or "panda"}.png'
+
+
+def main(argv=None):
+    """Write the PNG; exit 2 with one line on bad input or a failed recording."""
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    output = args.output or default_output(args)
+    try:
+        if args.from_recording:
+            data = load_recording(args.from_recording)
+        elif args.record is not None:
+            with tempfile.TemporaryDirectory() as tmp:
+                path = args.save_recording or os.path.join(tmp, 'recording.npz')
+                record(args.record, args.node, path, args.timeout)
+                data = load_recording(path)
+        else:
+            data = offline_data(args)
+    except (DynamicsError, RecordingError) as err:
+        print(f'dynamics_plot: {err}', file=sys.stderr)
+        return 2
+    write_png(data, output)
+    print(f'dynamics_plot: wrote {output} ({data["t"].size} samples, '
+          f'{len(data["joint_names"])} joints, {data["t"][-1] - data["t"][0]:.2f} s)')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,212 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The ros2 run path: colcon builds an ament_python package whose installed executable runs.
+
+``colcon build`` (colcon-core, colcon-ros, colcon-python-setup-py) of the
+repository into a temporary directory must identify the package as
+``ros.ament_python`` (a package.xml that catkin_pkg rejects silently makes
+it a plain Python package, without the ament index marker), install every
+console script under lib/manip_dynamics with the marker, package.xml and
+the configs, and the executable that ``ros2 run manip_dynamics
+dynamics_node`` resolves through the ament index once install/setup.sh is
+sourced must serve ~/torques over DDS, importing the package from the
+install tree rather than from this source tree.
+"""
+
+import glob
+import os
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+import yaml
+
+from checks import assert_allclose
+from manip_dynamics import DynamicsModel
+from ros_harness import Probe
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PACKAGE = 'manip_dynamics'
+SCRIPTS = ('dynamics_node', 'dynamics_terms', 'dynamics_plot', 'demo_joint_states',
+           'dynamics_live_view', 'dynamics_record', 'dynamics_demo')
+RESOLVE = ('import manip_dynamics.dynamics_node as m\n'
+           'from ament_index_python.packages import get_package_prefix\n'
+           "print(get_package_prefix('manip_dynamics'))\n"
+           'print(m.__file__)\n')
+
+
+def colcon_command():
+    """Return the argv prefix that runs colcon with this Python."""
+    script = os.path.join(os.path.dirname(sys.executable), 'colcon')
+    if os.path.exists(script):
+        return [script]
+    return [sys.executable, '-c', 'import sys; from colcon_core.command import main; '
+            'sys.exit(main())']
+
+
+def sourced_environment(install):
+    """Return the environment after ``. install/setup.sh``, as a ROS user's shell has it."""
+    done = subprocess.run(['sh', '-c', '. "$1/setup.sh" && env -0', 'sh', install],
+                          capture_output=True, check=True, timeout=60)
+    pairs = (item.split('=', 1) for item in done.stdout.decode().split('\0') if '=' in item)
+    return dict(pairs)
+
+
+class InstalledNode:
+    """The installed dynamics_node run as a subprocess, as Probe.spin_until reports on it."""
+
+    def __init__(self, argv, env, directory):
+        self.log = open(directory / 'node.log', 'w+', encoding='utf-8')
+        self.proc = subprocess.Popen(argv, env=env, cwd=directory, stdout=self.log,
+                                     stderr=subprocess.STDOUT)
+
+    def alive(self):
+        """Say whether the process is still running."""
+        return self.proc.poll() is None
+
+    def output(self):
+        """Return everything the node printed so far."""
+        self.log.flush()
+        self.log.seek(0)
+        return self.log.read()
+
+    def stop(self, timeout=20.0):
+        """Send SIGINT (as Ctrl-C after ros2 run) and return the exit code."""
+        if self.alive():
+            self.proc.send_signal(signal.SIGINT)
+        try:
+            return self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            raise AssertionError(f'dynamics_node did not exit within {timeout} s of SIGINT:\n'
+                                 f'{self.output()}')
+
+
+@pytest.fixture(scope='module')
+def built(tmp_path_factory):
+    """Run colcon build with its build, install and log directories in a temporary one."""
+    base = tmp_path_factory.mktemp('colcon')
+    before = {name: os.path.exists(os.path.join(REPO, name))
+              for name in ('build', 'install', 'log')}
+    env = dict(os.environ, COLCON_HOME=str(base / 'colcon_home'))
+    done = subprocess.run(colcon_command() + [
+        '--log-base', str(base / 'log'), 'build', '--base-paths', REPO,
+        '--build-base', str(base / 'build'), '--install-base', str(base / 'install')],
+        cwd=base, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, f'colcon build failed:\n{done.stdout}\n{done.stderr}'
+    after = {name: os.path.exists(os.path.join(REPO, name)) for name in before}
+    assert after == before, 'colcon wrote build/, install/ or log/ into the repository'
+    return base
+
+
+def test_identified_as_ros_ament_python(built):
+    """colcon identified the package as ros.ament_python, in the build and by its API."""
+    with open(built / 'log' / 'latest_build' / 'logger_all.log', encoding='utf-8') as stream:
+        log = stream.read()
+    assert f"with type 'ros.ament_python' and name '{PACKAGE}'" in log, \
+        'colcon build did not take the package for ros.ament_python'
+    # What `colcon list` prints, from colcon's own identification (that verb
+    # comes with colcon-package-information, which is not needed otherwise).
+    from colcon_core.package_identification import get_package_identification_extensions
+    from colcon_core.package_identification import identify
+    descriptor = identify(get_package_identification_extensions(), REPO)
+    assert (descriptor.name, descriptor.type) == (PACKAGE, 'ros.ament_python')
+
+
+def test_install_layout(built):
+    """Every console script, the ament index marker, package.xml and the configs are there."""
+    prefix = built / 'install' / PACKAGE
+    for name in SCRIPTS:
+        path = prefix / 'lib' / PACKAGE / name
+        assert path.is_file() and os.access(path, os.X_OK), f'{path} missing or not executable'
+    with open(prefix / 'lib' / PACKAGE / 'dynamics_node', encoding='utf-8') as stream:
+        shebang = stream.readline()[2:].strip()
+    assert os.path.realpath(shebang) == os.path.realpath(sys.executable), shebang
+    assert (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / PACKAGE).is_file()
+    assert (prefix / 'share' / PACKAGE / 'package.xml').is_file()
+    pattern = os.path.join(REPO, 'config', '*.yaml')
+    configs = sorted(os.path.basename(p) for p in glob.glob(pattern))
+    installed = sorted(os.listdir(prefix / 'share' / PACKAGE / 'config'))
+    assert configs and installed == configs
+    assert glob.glob(str(prefix / 'lib' / 'python3*' / 'site-packages' / PACKAGE / 'demo'
+                         / 'launcher.py')), 'the demo subpackage is not installed'
+
+
+def test_installed_tools_find_the_share_directory(built):
+    """From the install tree, dynamics_demo finds the configs through the ament index."""
+    install = str(built / 'install')
+    env = sourced_environment(install)
+    script = os.path.join(install, PACKAGE, 'lib', PACKAGE, 'dynamics_demo')
+    done = subprocess.run([script, '--robot', 'nosuch'], env=env, capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 2, done.stdout + done.stderr
+    share = os.path.join(install, PACKAGE, 'share', PACKAGE, 'config')
+    assert share in done.stderr and 'available: panda, ur5' in done.stderr, done.stderr
+
+
+def test_ros2_run_path_serves_torques(built, tmp_path):
+    """The executable resolved like `ros2 run` does runs from the install tree and answers."""
+    install = str(built / 'install')
+    prefix = os.path.join(install, PACKAGE)
+    env = sourced_environment(install)
+    assert prefix in env.get('AMENT_PREFIX_PATH', '').split(os.pathsep)
+    # -P and a neutral cwd: sys.path as the installed script has it (no source tree first).
+    done = subprocess.run([sys.executable, '-P', '-c', RESOLVE], env=env, cwd=tmp_path,
+                          capture_output=True, text=True, timeout=60, check=True)
+    package_prefix, module = done.stdout.split()
+    # ros2run: <prefix of the package in the ament index>/lib/<package>/<executable>
+    executable = os.path.join(package_prefix, 'lib', PACKAGE, 'dynamics_node')
+    assert os.path.samefile(package_prefix, prefix), package_prefix
+    assert module.startswith(prefix + os.sep), f'imported from {module}, not the install tree'
+    assert os.access(executable, os.X_OK)
+
+    ns = f'colcon_{os.getpid()}'
+    with open(os.path.join(prefix, 'share', PACKAGE, 'config', 'panda.yaml'),
+              encoding='utf-8') as stream:
+        config = yaml.safe_load(stream)
+    params = tmp_path / 'panda.yaml'
+    with open(params, 'w', encoding='utf-8') as stream:
+        yaml.safe_dump({f'/{ns}/dynamics_node': config['dynamics_node']}, stream)
+    node = InstalledNode([executable, '--ros-args', '--params-file', str(params), '-r',
+                          f'__ns:=/{ns}'], env, tmp_path)
+
+    probe = Probe()
+    try:
+        torques = f'/{ns}/dynamics_node/torques'
+        probe.subscribe(torques, JointState)
+        states = probe.publisher(f'/{ns}/joint_states', JointState)
+        probe.wait_matched(node, timeout=30.0)
+        with open(f'/proc/{node.proc.pid}/cmdline', 'rb') as stream:
+            argv = stream.read().split(b'\0')
+        assert executable.encode() in argv, f'the running process is {argv}'
+        model = DynamicsModel.from_robot_name('panda')
+        q = np.array([0.1, -0.4, 0.2, -2.0, 0.1, 1.6, 0.7])
+        qd = np.linspace(-0.3, 0.3, 7)
+        msg = JointState(name=list(model.joint_names), position=list(q), velocity=list(qd))
+        states.publish(msg)
+        probe.spin_until(lambda: probe.received[torques], 20.0, '~/torques', node)
+        answer = probe.received[torques][0]
+    finally:
+        probe.close()
+        code = node.stop()
+    assert list(answer.name) == list(model.joint_names)
+    assert_allclose(answer.effort, model.compute(q, qd).tau, atol=1e-9,
+                    msg='tau from the installed node')
+    assert code == 0, f'installed dynamics_node exited {code}:\n{node.output()}'

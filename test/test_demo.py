@@ -1,0 +1,307 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The demo tools over real DDS: joint-state source, live view, recorder and launcher.
+
+The source is checked from an in-process probe: joint names, limits,
+stamp spacing and the rate actually received, velocity against the finite
+differences of position, and the switched wrench. The launcher is run as
+``make run`` runs it, with its output in a file (so the live view prints
+plain blocks); each test uses a namespace of its own inside this run's DDS
+domain. Every wait is on a condition with a deadline.
+"""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+from geometry_msgs.msg import WrenchStamped
+import numpy as np
+import pytest
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from checks import assert_allclose
+from manip_dynamics import DynamicsModel
+from manip_dynamics import plot
+from manip_dynamics.trajectory import SAMPLE_WRENCH
+from ros_harness import Probe
+
+MODULES = {'demo_joint_states': 'manip_dynamics.demo.demo_source',
+           'dynamics_live_view': 'manip_dynamics.demo.live_view',
+           'dynamics_record': 'manip_dynamics.demo.recorder',
+           'dynamics_demo': 'manip_dynamics.demo.launcher'}
+RATE = 500.0
+#: Slack for a loaded two-core CI machine: 90 % of the nominal rate.
+MIN_RATE = 450.0
+ROW = re.compile(r'^(\S+)((?:\s+-?\d+\.\d+){8})$')
+HEAD = re.compile(r'input (\d+\.\d) Hz\s+latency (-?\d+\.\d+) ms')
+
+
+def command(name):
+    """Return the argv prefix of one of the package's console scripts."""
+    script = os.path.join(os.path.dirname(sys.executable), name)
+    return [script] if os.path.exists(script) else [sys.executable, '-m', MODULES[name]]
+
+
+def namespace(what):
+    """Return a namespace unique to this test process."""
+    return f'{what}_{os.getpid()}'
+
+
+class Tool:
+    """A console script run as a subprocess, its stdout and stderr kept in files."""
+
+    def __init__(self, argv):
+        self.name = os.path.basename(argv[0])
+        self.out = tempfile.TemporaryFile(mode='w+')
+        self.err = tempfile.TemporaryFile(mode='w+')
+        self.proc = subprocess.Popen(argv, stdout=self.out, stderr=self.err)
+
+    @staticmethod
+    def _read(stream):
+        stream.flush()
+        stream.seek(0)
+        return stream.read()
+
+    def stdout(self):
+        """Return what the tool printed on stdout so far."""
+        return self._read(self.out)
+
+    def stderr(self):
+        """Return what the tool printed on stderr so far."""
+        return self._read(self.err)
+
+    def output(self):
+        """Return both streams, for failure messages."""
+        return f'--- stdout:\n{self.stdout()[-4000:]}\n--- stderr:\n{self.stderr()[-4000:]}'
+
+    def alive(self):
+        """Say whether the process is still running."""
+        return self.proc.poll() is None
+
+    def wait_for(self, condition, timeout, what):
+        """Poll ``condition()`` until true; fail with ``what`` and the output otherwise."""
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if not self.alive():
+                raise AssertionError(f'{self.name} exited ({self.proc.returncode}) while '
+                                     f'waiting for {what}:\n{self.output()}')
+            if time.monotonic() > deadline:
+                raise AssertionError(f'timed out after {timeout} s waiting for {what}:\n'
+                                     f'{self.output()}')
+            time.sleep(0.1)
+
+    def stop(self, sig=signal.SIGINT, timeout=30.0):
+        """Send ``sig``, wait for the exit and return its code."""
+        if self.alive():
+            self.proc.send_signal(sig)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+                raise AssertionError(f'{self.name} did not exit within {timeout} s of '
+                                     f'{sig!r}:\n{self.output()}')
+        return self.proc.returncode
+
+    def close(self):
+        """Kill the process if a failed test left it running."""
+        if self.alive():
+            self.proc.kill()
+            self.proc.wait()
+
+
+def tables(text):
+    """Parse the live view's plain blocks: list of (rate [Hz], latency [ms], {joint: row})."""
+    found = []
+    for block in text.split('\n\n'):
+        lines = block.strip().split('\n')
+        head = HEAD.search(lines[0]) if lines[0].startswith('dynamics_live_view:') else None
+        rows = {}
+        for line in lines[1:]:
+            match = ROW.match(line)
+            if match:
+                rows[match.group(1)] = np.array(match.group(2).split(), dtype=float)
+        if head and rows:
+            found.append((float(head.group(1)), float(head.group(2)), rows))
+    return found
+
+
+def started_pids(text):
+    """Return {child name: pid} from the launcher's 'started NAME (pid N)' lines."""
+    pattern = re.compile(r'started (\S+) \(pid (\d+)\)')
+    return {m.group(1): int(m.group(2)) for m in pattern.finditer(text)}
+
+
+def assert_gone(pids):
+    """Assert that none of the processes exists any more."""
+    alive = []
+    for name, pid in pids.items():
+        try:
+            os.kill(pid, 0)
+            alive.append(f'{name} ({pid})')
+        except ProcessLookupError:
+            pass
+    assert not alive, f'still running after the launcher exited: {alive}'
+
+
+@pytest.mark.parametrize('robot,sig', [('panda', signal.SIGINT), ('ur5', signal.SIGTERM)])
+def test_demo_source(robot, sig):
+    """demo_joint_states: inside the limits, at the rate, qd = dq/dt, the wrench switched."""
+    model = DynamicsModel.from_robot_name(robot)
+    lower, upper = model.position_limits
+    ns = namespace(f'source_{robot}')
+    source = Tool(command('demo_joint_states') + [
+        '--robot', robot, '--rate', str(RATE), '--wrench-on', '0.5', '--wrench-off', '0.5',
+        '--ros-args', '-r', f'__ns:=/{ns}'])
+    probe = Probe()
+    try:
+        deep = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+        states = f'/{ns}/joint_states'
+        wrenches = f'/{ns}/dynamics_node/external_wrench'
+        probe.subscribe(states, JointState, deep)
+        probe.subscribe(wrenches, WrenchStamped)
+        probe.wait_matched(source, timeout=30.0)
+        probe.spin_until(lambda: probe.received[states], 20.0, 'a joint state', source)
+        probe.clear()
+        start = time.monotonic()
+        probe.spin_until(lambda: time.monotonic() - start > 2.5, 10.0, '2.5 s of samples',
+                         source)
+        elapsed = time.monotonic() - start
+        messages = list(probe.received[states])
+        received = list(probe.received[wrenches])
+    finally:
+        probe.close()
+        code = source.stop(sig)
+        source.close()
+    assert code == 0, f'exit code {code} on {sig!r}:\n{source.output()}'
+
+    assert all(list(m.name) == list(model.joint_names) for m in messages)
+    # Integer nanoseconds first: a float of seconds since 1970 resolves only ~0.2 us.
+    stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in messages])
+    t = (stamps - stamps[0]) * 1e-9
+    q = np.array([m.position for m in messages])
+    qd = np.array([m.velocity for m in messages])
+    assert len(messages) / elapsed >= MIN_RATE, \
+        f'received {len(messages)} joint states in {elapsed:.2f} s'
+    dt = np.diff(t)
+    assert np.all(dt > 0), 'stamps must increase'
+    assert abs(np.median(dt) - 1.0 / RATE) < 1e-9, f'median stamp spacing {np.median(dt)}'
+    assert (len(t) - 1) / (t[-1] - t[0]) >= MIN_RATE, 'stamps too far apart'
+    assert np.all((q > lower) & (q < upper)), 'a position outside the joint limits'
+    assert np.abs(qd).max() > 0.01 and np.ptp(q, axis=0).max() > 0.01, 'the arm does not move'
+    # Trapezoidal rule: the mean velocity over a step is the position change.
+    assert_allclose(np.diff(q, axis=0) / dt[:, None], 0.5 * (qd[1:] + qd[:-1]), atol=1e-4,
+                    msg='velocity vs finite differences of position')
+
+    assert received, 'no wrench message'
+    assert {m.header.frame_id for m in received} == {model.base_frame}
+    h = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z, m.wrench.torque.x,
+                   m.wrench.torque.y, m.wrench.torque.z] for m in received])
+    on = np.all(h == np.asarray(SAMPLE_WRENCH), axis=1)
+    off = np.all(h == 0.0, axis=1)
+    assert np.all(on | off), 'a wrench that is neither the sample nor zero'
+    assert on.any() and off.any(), 'the wrench was not switched on and off'
+
+
+def test_launcher_live_view_recording_and_stop(tmp_path):
+    """dynamics_demo: changing torques in the live view, a recording, then SIGINT stops all."""
+    ns = namespace('demo')
+    model = DynamicsModel.from_robot_name('panda')
+    launcher = Tool(command('dynamics_demo') + ['--robot', 'panda', '--namespace', ns,
+                                                '--refresh', '5'])
+    try:
+        def changing():
+            found = tables(launcher.stdout())
+            return len(found) >= 3 and not np.array_equal(found[0][2]['panda_joint2'],
+                                                          found[-1][2]['panda_joint2'])
+        launcher.wait_for(changing, 60.0, 'three live view tables with changing torques')
+        pids = started_pids(launcher.stderr())
+        assert set(pids) == {'dynamics_node', 'demo_joint_states', 'dynamics_live_view'}
+
+        recording = tmp_path / 'demo.npz'
+        done = subprocess.run(command('dynamics_record') + [
+            '--node', f'/{ns}/dynamics_node', '--duration', '1.5', '--output', str(recording)],
+            capture_output=True, text=True, timeout=60)
+        assert done.returncode == 0, done.stdout + done.stderr
+        found = tables(launcher.stdout())
+    finally:
+        code = launcher.stop(signal.SIGINT)
+        launcher.close()
+    assert code == 0, f'launcher exit code {code}:\n{launcher.output()}'
+    assert 'dynamics_demo: stopped' in launcher.stderr()
+    assert_gone(pids)
+
+    rate, latency, rows = found[-1]
+    assert set(rows) == set(model.joint_names)
+    assert rate > 100.0, f'the node served only {rate} Hz'
+    assert 0.0 <= latency < 1000.0, f'latency {latency} ms'
+    lower, upper = model.position_limits
+    for _, _, rows in found:
+        table = np.array([rows[name] for name in model.joint_names])
+        q, terms, tau = table[:, 0], table[:, 2:7], table[:, 7]
+        assert np.all((q > lower) & (q < upper))
+        # Columns g, C qd, friction, J^T h_e, B qdd add up to tau (printed to 3 decimals).
+        assert_allclose(terms.sum(axis=1), tau, atol=4e-3, msg='live view columns')
+
+    data = plot.load_recording(recording)
+    assert data['joint_names'] == list(model.joint_names)
+    assert data['t'].size >= 100, f'{data["t"].size} samples in 1.5 s'
+    assert np.all(np.diff(data['t']) > 0)
+    assert np.all((data['q'] > lower) & (data['q'] < upper))
+    total = sum(data[key] for key, _, _ in plot.TERMS)
+    assert_allclose(total, data['tau'], atol=1e-9, msg='recorded terms vs tau')
+    with np.load(recording) as raw:
+        assert raw['energy_residual'].max() < 1e-9, 'energy/inertia not matched to samples'
+        B = raw['B']
+        k = B.shape[0] // 2
+        assert_allclose(B[k], model.inertia(data['q'][k]), atol=1e-9, msg='recorded B')
+        assert_allclose(raw['kinetic'][k], 0.5 * data['qd'][k] @ B[k] @ data['qd'][k],
+                        atol=1e-9, msg='recorded T')
+    output = tmp_path / 'demo.png'
+    assert plot.main(['--from-recording', str(recording), '--output', str(output)]) == 0
+    assert output.stat().st_size > 30_000
+
+
+def test_launcher_ur5_sigterm():
+    """dynamics_demo --robot ur5 serves the UR5's joints; SIGTERM stops all with exit 0."""
+    ns = namespace('demo_ur5')
+    launcher = Tool(command('dynamics_demo') + ['--robot', 'ur5', '--namespace', ns])
+    try:
+        launcher.wait_for(lambda: any('wrist_3_joint' in rows
+                                      for _, _, rows in tables(launcher.stdout())),
+                          60.0, 'a live view table of the UR5')
+        pids = started_pids(launcher.stderr())
+    finally:
+        code = launcher.stop(signal.SIGTERM)
+        launcher.close()
+    assert code == 0, f'launcher exit code {code}:\n{launcher.output()}'
+    assert_gone(pids)
+    assert 'ur5.yaml' in launcher.stderr()
+
+
+def test_launcher_unknown_robot():
+    """An unknown --robot exits 2 naming the configs there are."""
+    done = subprocess.run(command('dynamics_demo') + ['--robot', 'nosuch'],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert "no config for robot 'nosuch'" in done.stderr
+    assert 'available: panda, ur5' in done.stderr
