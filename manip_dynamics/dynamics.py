@@ -27,7 +27,14 @@ Pinocchio's (cos, sin) pair.
 C(q, qd) is Pinocchio's Coriolis matrix, built from the Christoffel symbols
 of the first kind, so that Bdot - 2 C is skew-symmetric. A model is not
 thread-safe: it reuses one Data object, so use one model per thread.
+
+:meth:`DynamicsModel.compute_into` is the allocation-light form for a loop
+(the node's hot path): it writes every term into arrays the caller owns,
+e.g. views of preallocated message fields. :meth:`DynamicsModel.compute` is
+the same arithmetic into fresh arrays, so both give identical results.
 """
+
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -74,6 +81,14 @@ class DynamicsTerms:
         for name in self.__slots__:
             setattr(self, name, terms.get(name))
 
+    @classmethod
+    def empty(cls, n):
+        """Return terms with zeroed arrays sized for n joints, to fill with compute_into."""
+        return cls(q=np.zeros(n), qd=np.zeros(n), qdd=np.zeros(n), B=np.zeros((n, n)),
+                   C=np.zeros((n, n)), g=np.zeros(n), coriolis=np.zeros(n),
+                   friction=np.zeros(n), external=np.zeros(n), tau=np.zeros(n),
+                   kinetic=0.0, potential=0.0, h_e=np.zeros(6), J=None)
+
     def __repr__(self):
         return f'DynamicsTerms(n={len(self.q)}, tau={np.array2string(self.tau, precision=4)})'
 
@@ -119,6 +134,13 @@ class DynamicsModel:
         self._q_pin = robot_model.pin.neutral(self._model)
         self._zeros = np.zeros(self._n)
         self._zeros.flags.writeable = False
+        self._shape = (self._n,)
+        # One dot product with ones tells "all finite" for the common case
+        # (a NaN or Inf, or an overflowing sum, sends it to the exact check).
+        self._ones = np.ones(self._n)
+        self._ones.flags.writeable = False
+        self._Bqd = np.empty(self._n)
+        self._ix = np.ix_(self._perm, self._perm)
         self.gravity = gravity
         self.armature = np.zeros(self._n) if armature is None else armature
 
@@ -239,10 +261,10 @@ class DynamicsModel:
         if x is None:
             return self._zeros
         x = np.asarray(x, dtype=float)
-        if x.shape != (self._n,):
+        if x.shape != self._shape:
             raise DimensionError(f'{what} ({", ".join(self._joints)})',
                                  x.size if x.ndim == 1 else x.shape, self._n)
-        if not np.isfinite(x).all():
+        if not math.isfinite(x.dot(self._ones)) and not np.isfinite(x).all():
             raise NonFiniteError(what, int(np.flatnonzero(~np.isfinite(x))[0]), self._joints)
         return x
 
@@ -297,26 +319,53 @@ class DynamicsModel:
         Raises:
             DynamicsError: wrong length, NaN/Inf, unknown frame, bad friction size.
         """
+        return self.compute_into(DynamicsTerms.empty(self._n), q, qd, qdd, h_e, wrench_frame,
+                                 friction)
+
+    def compute_into(self, out, q, qd=None, qdd=None, h_e=None, wrench_frame=None,
+                     friction=None):
+        """Compute every term like :meth:`compute`, writing into ``out``'s arrays.
+
+        Every array of ``out`` (from :meth:`DynamicsTerms.empty`, or views of
+        the caller's own float64 buffers of the same shapes, C-contiguous) is
+        overwritten in place, and ``kinetic``, ``potential`` and ``J`` are set;
+        no array of ``out`` is replaced. The inputs are checked first: if this
+        raises, ``out`` is unchanged. Costs no Python loop over joints.
+
+        Args:
+            out: The :class:`DynamicsTerms` to fill.
+            q, qd, qdd, h_e, wrench_frame, friction: As for :meth:`compute`.
+
+        Returns:
+            ``out``.
+
+        Raises:
+            DynamicsError: wrong length, NaN/Inf, unknown frame, bad friction size.
+        """
         q = self._vector(q, 'q')
+        qd_given = qd is not None
         qd = self._vector(qd, 'qd')
+        qdd_given = qdd is not None
         qdd = self._vector(qdd, 'qdd')
         if friction is not None and friction.n != self._n:
             raise DimensionError('friction', friction.n, self._n)
+        h = None
+        if h_e is not None:
+            h = as_wrench(h_e)
+            fid = self._base_frame_id if wrench_frame is None else \
+                self._resolve_frame(wrench_frame, 'wrench frame')
         model, data = self._model, self._data
         qp = self._config(q)
         v = self._to_model(qd)
         B = pin.crba(model, data, qp)
         C = pin.computeCoriolisMatrix(model, data, qp, v)
         g = pin.computeGeneralizedGravity(model, data, qp)
-        U = pin.computePotentialEnergy(model, data, qp)
-        J = None
-        if h_e is None:
-            external = np.zeros(self._n)
-            h = np.zeros(6)
+        out.potential = float(pin.computePotentialEnergy(model, data, qp))
+        if h is None:
+            out.external.fill(0.0)
+            out.h_e.fill(0.0)
+            out.J = None
         else:
-            h = as_wrench(h_e)
-            fid = self._base_frame_id if wrench_frame is None else \
-                self._resolve_frame(wrench_frame, 'wrench frame')
             pin.computeJointJacobians(model, data, qp)
             J = pin.getFrameJacobian(model, data, self._ee_frame, LWA)
             if fid not in self._base_aligned:
@@ -324,23 +373,50 @@ class DynamicsModel:
                 h = rotate_to_base(h, data.oMf[fid].rotation)
             if not self._identity:
                 J = J[:, self._perm]
-            external = J.T @ h
-        B = self._mat_out(B)
-        C = self._mat_out(C)
-        g = self._vec_out(g)
-        coriolis = C @ qd
-        fric = friction.torques(qd) if friction is not None else np.zeros(self._n)
-        Bqd = B @ qd
-        tau = B @ qdd
-        tau += coriolis
-        tau += g
-        tau += fric
-        tau += external
-        # Copies: np.asarray hands back the caller's own arrays, which it may reuse.
-        return DynamicsTerms(q=q.copy(), qd=qd.copy(), qdd=qdd.copy(), B=B, C=C, g=g,
-                             coriolis=coriolis, friction=fric, external=external, tau=tau,
-                             kinetic=0.5 * float(qd @ Bqd), potential=float(U), h_e=h.copy(),
-                             J=J)
+            np.matmul(J.T, h, out=out.external)
+            out.h_e[:] = h
+            out.J = J
+        if self._identity:
+            out.B[:] = B
+            out.C[:] = C
+            out.g[:] = g
+        else:
+            ix = self._ix
+            out.B[:] = B[ix]
+            out.C[:] = C[ix]
+            out.g[:] = g[self._perm]
+        B, C, g = out.B, out.C, out.g
+        if q is not out.q:
+            out.q[:] = q
+        if qd is not out.qd:
+            out.qd[:] = qd
+        if qdd is not out.qdd:
+            out.qdd[:] = qdd
+        tau = out.tau
+        C.dot(qd, out=out.coriolis)
+        if friction is not None:
+            friction.torques(qd, out=out.friction)
+        else:
+            out.friction.fill(0.0)
+        # tau = B qdd + C qd + g + friction + J^T h_e, summed in this order; a term
+        # that is zero by construction (no qdd, friction or wrench) is not added, which
+        # changes no value.
+        if qdd_given:
+            B.dot(qdd, out=tau)
+            tau += out.coriolis
+            tau += g
+        else:
+            np.add(out.coriolis, g, out=tau)
+        if friction is not None and friction.active:
+            tau += out.friction
+        if h is not None:
+            tau += out.external
+        if qd_given:
+            Bqd = B.dot(qd, out=self._Bqd)
+            out.kinetic = 0.5 * float(qd.dot(Bqd))
+        else:
+            out.kinetic = 0.0
+        return out
 
     @property
     def _base_frame_id(self):

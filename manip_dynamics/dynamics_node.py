@@ -23,9 +23,11 @@ is documented in the README (its tables are checked against this module).
 
 from array import array
 import math
+import os
 import signal
 import sys
 import time
+import traceback
 
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -57,6 +59,7 @@ from trajectory_msgs.msg import JointTrajectory
 from manip_dynamics.acceleration import VelocityDifferentiator
 from manip_dynamics.dynamics import DEFAULT_GRAVITY
 from manip_dynamics.dynamics import DynamicsModel
+from manip_dynamics.dynamics import DynamicsTerms
 from manip_dynamics.errors import DimensionError
 from manip_dynamics.errors import DynamicsError
 from manip_dynamics.errors import InvalidParameterError
@@ -69,6 +72,8 @@ from manip_dynamics.health import SampleStats
 from manip_dynamics.joint_index import NameIndex
 
 NODE_NAME = 'dynamics_node'
+#: Environment variable choosing main()'s executor: 'events' (default) or 'single'.
+EXECUTOR_ENV = 'MANIP_DYNAMICS_EXECUTOR'
 ACCELERATION_SOURCES = ('zero', 'topic', 'differentiate')
 THROTTLE_S = 2.0
 #: Largest relative |N + N^T| of N = Bdot - 2C (finite-difference Bdot) deemed skew.
@@ -86,6 +91,12 @@ OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
 DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: An output other than ``~/torques`` is published only while it has a subscriber;
+#: subscriber counts are re-read this often while joint_states stream [s] ...
+OUTPUT_REFRESH_S = 0.25
+#: ... and on the first sample after a pause longer than this [s].
+OUTPUT_IDLE_S = 0.02
 
 #: Output topics, in publication order (``~/torques`` last), with their type.
 OUTPUT_TOPICS = (
@@ -136,6 +147,17 @@ def matrix_layout(msg, n, m):
     msg.layout.dim = [MultiArrayDimension(label='rows', size=n, stride=n * m),
                       MultiArrayDimension(label='cols', size=m, stride=m)]
     msg.layout.data_offset = 0
+
+
+def bind(msg, field, size):
+    """Give a float64[] message field zeroed storage; return a writable numpy view of it.
+
+    Writing into the view fills the field in place: no array.array is built and
+    the field's setter (which copies) is not called per sample. The field must not
+    be reassigned afterwards, or the view would no longer be the message's.
+    """
+    setattr(msg, field, array('d', bytes(8 * size)))
+    return np.frombuffer(getattr(msg, field))
 
 
 class Settings:
@@ -217,6 +239,26 @@ class Served:
         command = self.messages['~/effort_command']
         m = len(command_joints)
         command.layout.dim = [MultiArrayDimension(label='joints', size=m, stride=m)]
+        # Every term is computed straight into its message's field (DynamicsModel
+        # .compute_into), so a sample allocates no message and copies no array.
+        out = self.messages
+        torques = out['~/torques']
+        terms = DynamicsTerms.empty(n)
+        terms.B = bind(out['~/inertia_matrix'], 'data', n * n).reshape(n, n)
+        terms.C = bind(out['~/coriolis_matrix'], 'data', n * n).reshape(n, n)
+        terms.g = bind(out['~/gravity_torques'], 'effort', n)
+        terms.coriolis = bind(out['~/coriolis_torques'], 'effort', n)
+        terms.friction = bind(out['~/friction_torques'], 'effort', n)
+        terms.external = bind(out['~/external_torques'], 'effort', n)
+        terms.q = bind(torques, 'position', n)
+        terms.qd = bind(torques, 'velocity', n)
+        terms.tau = bind(torques, 'effort', n)
+        self.terms = terms
+        self.energy = bind(energy, 'data', 2)
+        self.command = bind(command, 'data', m)
+        # tau, B and C summed by dot products: one finiteness test of the result.
+        self.finite = (terms.tau, terms.B.reshape(-1), terms.C.reshape(-1), np.ones(n),
+                       np.ones(n * n))
 
 
 class AtomicParameterService(ParameterService):
@@ -270,20 +312,25 @@ class DynamicsNode(Node):
         self._publishers_by_topic = {
             topic: self.create_publisher(msg_type, topic, OUTPUT_QOS)
             for topic, msg_type in OUTPUT_TOPICS}
-        self._publish_order = [(self._publishers_by_topic[t].publish, t)
-                               for t, _ in OUTPUT_TOPICS]
+        self._active_topics = ('~/torques',)
+        self._active = ()
+        self._active_for = None
+        self._refresh_after = 0.0
+        self._previous_sample = -math.inf
         self.create_subscription(JointState, 'joint_states', self._on_joint_state,
                                  JOINT_STATE_QOS)
-        self.create_subscription(WrenchStamped, '~/external_wrench', self._on_wrench,
-                                 OUTPUT_QOS)
+        self.create_subscription(WrenchStamped, '~/external_wrench',
+                                 self._guarded('external_wrench', self._on_wrench), OUTPUT_QOS)
         self.create_subscription(JointTrajectory, '~/reference_acceleration',
-                                 self._on_reference, OUTPUT_QOS)
+                                 self._guarded('reference_acceleration', self._on_reference),
+                                 OUTPUT_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         period = self.get_parameter('diagnostics_period').value
-        self.create_timer(period, self._publish_diagnostics)
-        self.create_timer(0.05, self._check_staleness)
+        self.create_timer(period, self._guarded('diagnostics', self._publish_diagnostics))
+        self.create_timer(0.05, self._guarded('staleness', self._check_staleness))
         if self._served is None:
-            self.create_subscription(String, 'robot_description', self._on_description,
+            self.create_subscription(String, 'robot_description',
+                                     self._guarded('robot_description', self._on_description),
                                      DESCRIPTION_QOS)
             self.get_logger().info('waiting for the robot_description topic')
         else:
@@ -631,7 +678,9 @@ class DynamicsNode(Node):
                       'end_effector_frame': served.model.end_effector_frame}
             state = self._last_state
             if state is not None:
-                checks = model_checks(served.model, state.q, state.qd)
+                q, qd = state
+                checks = model_checks(served.model, q,
+                                      np.zeros(served.model.n) if qd is None else qd)
                 values.update(checks)
                 healthy = checks['b_positive_definite'] and \
                     checks['skew_residual'] < SKEW_TOLERANCE
@@ -646,7 +695,33 @@ class DynamicsNode(Node):
 
     # -- the hot path -----------------------------------------------------------------------
 
+    def _guarded(self, where, callback):
+        """Wrap a callback so that an unexpected exception cannot end the node."""
+        def run(*args):
+            try:
+                callback(*args)
+            except Exception as err:  # noqa: B902 - the node must outlive a bug here
+                self._callback_failed(where, err)
+        return run
+
+    def _callback_failed(self, where, err):
+        """Log an unexpected callback exception (throttled), unless shutting down."""
+        if not self.context.ok():
+            return  # a signal shut the context down under a running callback: a stop
+        if where == 'joint_states':
+            self._stats.reject('internal')
+        if self._throttle(f'internal:{where}'):
+            self.get_logger().error(
+                f'{where}: unexpected {type(err).__name__}: {err}; nothing published for '
+                f'this message, still serving\n{traceback.format_exc()}')
+
     def _on_joint_state(self, msg):
+        try:
+            self._serve_joint_state(msg)
+        except Exception as err:  # noqa: B902 - see _guarded
+            self._callback_failed('joint_states', err)
+
+    def _serve_joint_state(self, msg):
         served = self._served
         if served is None:
             return
@@ -655,11 +730,11 @@ class DynamicsNode(Node):
         try:
             names = msg.name
             count = len(names)
-            if len(msg.position) != count:
-                raise SampleError(f'position has {len(msg.position)} entries for '
-                                  f'{count} names')
+            position = msg.position
+            if len(position) != count:
+                raise SampleError(f'position has {len(position)} entries for {count} names')
             idx = served.joint_index.lookup(names)
-            q = np.frombuffer(msg.position)[idx]
+            q = np.frombuffer(position)[idx]
             velocity = msg.velocity
             if len(velocity) == 0:
                 qd = None
@@ -667,15 +742,18 @@ class DynamicsNode(Node):
                 raise SampleError(f'velocity has {len(velocity)} entries for {count} names')
             else:
                 qd = np.frombuffer(velocity)[idx]
-            qdd = self._acceleration(msg, qd, served, settings)
+            qdd = None if settings.acceleration_source == 'zero' else \
+                self._acceleration(msg, qd, served, settings)
             h_e = fid = None
             wrench = self._wrench
             if wrench is not None:
                 if settings.wrench_timeout == 0.0 or \
                         time.monotonic() - wrench[2] <= settings.wrench_timeout:
                     h_e, fid = wrench[0], wrench[1]
-            terms = served.model.compute(q, qd, qdd, h_e, fid, settings.friction)
-            if not math.isfinite(terms.tau.sum() + terms.B.sum() + terms.C.sum()
+            terms = served.model.compute_into(served.terms, q, qd, qdd, h_e, fid,
+                                              settings.friction)
+            tau, B, C, ones, ones_nn = served.finite
+            if not math.isfinite(tau.dot(ones) + B.dot(ones_nn) + C.dot(ones_nn)
                                  + terms.kinetic + terms.potential):
                 raise SampleError('the result overflowed (non-finite); inputs too large',
                                   'overflow')
@@ -686,37 +764,46 @@ class DynamicsNode(Node):
                 self.get_logger().warning(
                     f'joint_states sample rejected ({stats.rejected_total} so far): {err}')
             return
-        self._publish(msg.header, terms, served, settings)
         now = time.monotonic()
+        self._publish(msg.header, terms, served, settings, now)
         self._stats.accept(now, time.perf_counter() - start)
-        self._last_state = terms
+        # q and qd are this sample's own arrays (gathered by index), not the
+        # reused message buffers, so a later rejected sample cannot alter them.
+        self._last_state = (q, qd)
         if self._stale:
             self._stale = False
             self.get_logger().info('joint_states resumed')
 
-    def _publish(self, header, terms, served, settings):
-        out = served.messages
-        out['~/inertia_matrix'].data = array('d', terms.B.tobytes())
-        out['~/coriolis_matrix'].data = array('d', terms.C.tobytes())
-        for topic, value in (('~/gravity_torques', terms.g),
-                             ('~/coriolis_torques', terms.coriolis),
-                             ('~/friction_torques', terms.friction),
-                             ('~/external_torques', terms.external)):
-            msg = out[topic]
-            msg.header = header
-            msg.effort = array('d', value.tobytes())
-        out['~/energy'].data = array('d', (terms.kinetic, terms.potential))
-        command = terms.tau - terms.g if settings.excludes_gravity else terms.tau
-        if not served.command_identity:
-            command = command[served.command_index]
-        out['~/effort_command'].data = array('d', command.tobytes())
-        torques = out['~/torques']
-        torques.header = header
-        torques.position = array('d', terms.q.tobytes())
-        torques.velocity = array('d', terms.qd.tobytes())
-        torques.effort = array('d', terms.tau.tobytes())
-        for publish, topic in self._publish_order:
-            publish(out[topic])
+    def _refresh_outputs(self, served):
+        """Re-read subscriber counts: publish only what someone listens to (and ~/torques)."""
+        active = tuple(topic for topic, _ in OUTPUT_TOPICS if topic == '~/torques'
+                       or self._publishers_by_topic[topic].get_subscription_count() > 0)
+        if active != self._active_topics or served is not self._active_for:
+            self._active_topics = active
+            self._active_for = served
+            self._active = tuple((self._publishers_by_topic[t].publish, served.messages[t],
+                                  isinstance(served.messages[t], JointState))
+                                 for t in active)
+
+    def _publish(self, header, terms, served, settings, now):
+        if now >= self._refresh_after or now - self._previous_sample > OUTPUT_IDLE_S \
+                or served is not self._active_for:
+            self._refresh_outputs(served)
+            self._refresh_after = now + OUTPUT_REFRESH_S
+        self._previous_sample = now
+        active = self._active_topics
+        if '~/energy' in active:
+            energy = served.energy
+            energy[0] = terms.kinetic
+            energy[1] = terms.potential
+        if '~/effort_command' in active:
+            command = terms.tau - terms.g if settings.excludes_gravity else terms.tau
+            served.command[:] = command if served.command_identity else \
+                command[served.command_index]
+        for publish, msg, stamped in self._active:
+            if stamped:
+                msg.header = header
+            publish(msg)
 
 
 def describe(err):
@@ -739,18 +826,56 @@ def main(args=None):
         return 0
 
 
+def spin(node):
+    """Spin ``node`` until shutdown, with the executor measured fastest (BENCHMARKS.md).
+
+    rclpy's EventsExecutor (C++, an event queue) costs less than half the CPU per message
+    of SingleThreadedExecutor, which rebuilds its wait set in Python at every wake-up, at
+    a cost that grows with the node's ~50 entities (publishers, their QoS event handlers,
+    services, timers). In rclpy 7.1.6 its ``spin()`` busy-loops and runs no callback, so it
+    is driven by ``spin_once``. ``MANIP_DYNAMICS_EXECUTOR=single`` selects ``rclpy.spin``.
+    """
+    choice = os.environ.get(EXECUTOR_ENV, 'events')
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        choice = 'single'
+    if choice == 'single':
+        rclpy.spin(node)
+        return
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            # short: a signal does not wake the event queue, the loop must notice it
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.shutdown()
+
+
 def _run(args):
+    # rclpy's own SIGINT handler (installed by init) shuts the context down, which
+    # ends spin; it then chains to Python's handler, whose KeyboardInterrupt would
+    # land inside whatever callback is running (the events executor logs that as a
+    # FATAL callback error). A no-op Python handler leaves the stop to rclpy alone.
+    signal.signal(signal.SIGINT, lambda signum, frame: None)
     rclpy.init(args=args)
     node = None
     code = 0
     try:
         node = DynamicsNode()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ConfigurationError, DynamicsError, ParameterException) as err:
         rclpy.logging.get_logger(NODE_NAME).fatal(f'configuration error: {describe(err)}')
         code = 1
+    except Exception:  # noqa: B902 - decided by rclpy.ok() below
+        # A signal shuts the context down from rclpy's handler while spin may be
+        # inside a wait or a callback; what it raises then (RCLError 'context is
+        # not valid', a failed argument conversion) is the requested stop.
+        if rclpy.ok():
+            raise
     finally:
         # A second Ctrl-C must not interrupt the clean-up.
         signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -97,15 +97,33 @@ class Friction:
         """True when any coefficient is non-zero."""
         return self._active
 
-    def torques(self, qd):
-        """Return F_v qd + F_s sign(qd) [N·m], a new array of length n."""
+    def torques(self, qd, out=None):
+        """Return F_v qd + F_s sign(qd) [N·m]: a new array of length n, or ``out`` filled.
+
+        Args:
+            qd: Joint velocities, a float array of length n.
+            out: Optional float64 array of length n to write into (not ``qd``).
+        """
+        if out is None:
+            if not self._active:
+                return np.zeros(self.n)
+            if self.sign_epsilon > 0.0:
+                sign = np.tanh(qd / self.sign_epsilon)
+            else:
+                sign = np.sign(qd)
+            return self.viscous * qd + self.coulomb * sign
         if not self._active:
-            return np.zeros(self.n)
+            out.fill(0.0)
+            return out
+        # The same products and sum as above, in place (IEEE * and + commute).
         if self.sign_epsilon > 0.0:
-            sign = np.tanh(qd / self.sign_epsilon)
+            np.divide(qd, self.sign_epsilon, out=out)
+            np.tanh(out, out=out)
         else:
-            sign = np.sign(qd)
-        return self.viscous * qd + self.coulomb * sign
+            np.sign(qd, out=out)
+        out *= self.coulomb
+        out += self.viscous * qd
+        return out
 
     def __eq__(self, other):
         return (isinstance(other, Friction) and self.sign_epsilon == other.sign_epsilon

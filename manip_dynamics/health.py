@@ -29,7 +29,7 @@ from manip_dynamics.joint_index import MissingJointError
 
 #: Reasons a joint_states sample is rejected, as counted on /diagnostics.
 REJECT_REASONS = ('missing_joint', 'duplicate_joint', 'length_mismatch', 'non_finite',
-                  'overflow', 'other')
+                  'overflow', 'internal', 'other')
 
 
 def classify(err):

@@ -225,12 +225,14 @@ def matrix(msg, n):
 class Session:
     """A running node plus a probe subscribed to all of its outputs."""
 
-    def __init__(self, parameters, namespace=None, command_topic=True):
+    def __init__(self, parameters, namespace=None, outputs=None, depth=100):
         self.ns = f'/{namespace}/dynamics_node' if namespace else NODE
         self.node = NodeProcess(parameters, namespace=namespace)
         self.probe = Probe()
+        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
         for name, msg_type in OUTPUT_TOPICS:
-            self.probe.subscribe(topic(name[2:], self.ns), msg_type)
+            if outputs is None or name[2:] in outputs:
+                self.probe.subscribe(topic(name[2:], self.ns), msg_type, qos)
         prefix = f'/{namespace}' if namespace else ''
         self.states = self.probe.publisher(f'{prefix}/joint_states', JointState)
         self.wrenches = self.probe.publisher(topic('external_wrench', self.ns), WrenchStamped)
@@ -295,6 +297,18 @@ class Session:
             return now - last['since'] > quiet
         self.probe.spin_until(drained, timeout, 'the answers to drain', self.node)
         self.probe.clear()
+
+    def drain(self, quiet=0.3, timeout=10.0):
+        """Spin until no output of the node has arrived for ``quiet`` seconds."""
+        last = {'count': -1, 'since': time.monotonic()}
+
+        def quiet_enough():
+            count = sum(len(m) for t, m in self.probe.received.items() if t != '/diagnostics')
+            now = time.monotonic()
+            if count != last['count']:
+                last.update(count=count, since=now)
+            return now - last['since'] > quiet
+        self.probe.spin_until(quiet_enough, timeout, 'the probe to drain', self.node)
 
     def service(self, srv_type, name):
         """Return a ready client of one of the node's services."""
