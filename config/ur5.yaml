@@ -25,3 +25,9 @@ dynamics_node:
     command_excludes_gravity: false    # true: ~/effort_command = tau - g (UR compensates g)
     joint_state_timeout: 0.5           # no joint_states for longer: warning + stale diagnostic [s]
     diagnostics_period: 1.0            # period of /diagnostics (read-only) [s]
+    payload:                           # a body held by the end effector (runtime)
+      mass: 0.0                        # [kg]; 0 = none
+      com: [0.0, 0.0, 0.0]             # CoM in the end-effector frame [m]
+      inertia: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # ixx ixy ixz iyy iyz izz about the CoM [kg·m^2]
+    publish_jacobian: true             # ~/jacobian, 6 x n in base axes (read-only)
+    publish_task_space_inertia: true   # ~/task_space_inertia when J has full row rank (read-only)

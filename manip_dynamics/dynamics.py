@@ -46,6 +46,8 @@ from manip_dynamics.errors import NonFiniteError
 from manip_dynamics.errors import UnknownFrameError
 from manip_dynamics.friction import as_coefficients
 from manip_dynamics.friction import Friction
+from manip_dynamics.payload import merged_inertia
+from manip_dynamics.payload import payload_inertia
 from manip_dynamics.wrench import as_wrench
 from manip_dynamics.wrench import rotate_to_base
 
@@ -143,6 +145,11 @@ class DynamicsModel:
         self._ix = np.ix_(self._perm, self._perm)
         self.gravity = gravity
         self.armature = np.zeros(self._n) if armature is None else armature
+        ee = self._model.frames[self._ee_frame]
+        self._payload_joint = ee.parentJoint
+        self._payload_placement = ee.placement
+        self._body_inertia = self._model.inertias[ee.parentJoint].copy()
+        self._payload = (0.0, (0.0, 0.0, 0.0), (0.0,) * 6)
 
     # -- construction -----------------------------------------------------------------
 
@@ -462,6 +469,104 @@ class DynamicsModel:
         pin.framesForwardKinematics(self._model, self._data, qp)
         placement = self._data.oMf[fid]
         return placement.rotation.copy(), placement.translation.copy()
+
+    # -- beyond the seed: payload, forward dynamics, task space -------------------------
+
+    @property
+    def payload(self):
+        """(mass [kg], com [m], inertia (ixx, ixy, ixz, iyy, iyz, izz) [kg·m^2]) attached."""
+        return self._payload
+
+    def set_payload(self, mass, com=(0.0, 0.0, 0.0), inertia=(0.0,) * 6):
+        """Attach a payload to the end-effector body, replacing any previous one.
+
+        The payload's CoM and inertia are given in the end-effector frame (see
+        :mod:`manip_dynamics.payload`); every term changes as if the URDF had the
+        payload welded to the end-effector link. Mass 0 removes it.
+
+        Raises:
+            DynamicsError: a non-physical payload (the model is then unchanged).
+        """
+        body = payload_inertia(mass, com, inertia)
+        merged = merged_inertia(self._body_inertia, self._payload_placement, body)
+        self._model.inertias[self._payload_joint] = merged
+        self._payload = (float(mass), tuple(float(c) for c in com),
+                         tuple(float(i) for i in inertia))
+
+    def forward_dynamics(self, q, qd, tau, h_e=None, wrench_frame=None, friction=None):
+        """Return qdd = B^-1 (tau - C qd - F_v qd - F_s sign(qd) - g - J^T h_e), by ABA.
+
+        Pinocchio's articulated-body algorithm gives the joint accelerations the
+        torques ``tau`` [N·m] produce at (q, qd) without forming or inverting B.
+
+        Args:
+            q, qd: Joint positions and velocities.
+            tau: Joint torques applied by the actuators [N·m] (e.g. measured efforts).
+            h_e, wrench_frame, friction: As for :meth:`compute`.
+        """
+        q = self._vector(q, 'q')
+        qd = self._vector(qd, 'qd')
+        net = np.array(self._vector(tau, 'tau'), dtype=float)
+        if friction is not None:
+            net -= friction.torques(qd)
+        if h_e is not None:
+            h = as_wrench(h_e)
+            fid = self._base_frame_id if wrench_frame is None else \
+                self._resolve_frame(wrench_frame, 'wrench frame')
+            qp = self._config(q)
+            pin.computeJointJacobians(self._model, self._data, qp)
+            J = pin.getFrameJacobian(self._model, self._data, self._ee_frame, LWA)
+            if fid not in self._base_aligned:
+                pin.updateFramePlacement(self._model, self._data, fid)
+                h = rotate_to_base(h, self._data.oMf[fid].rotation)
+            net -= self._vec_out(J.T @ h)
+        qp = self._config(q)
+        qdd = pin.aba(self._model, self._data, qp, self._to_model(qd), self._to_model(net))
+        return self._vec_out(np.asarray(qdd)).copy()
+
+    def task_space_inertia(self, q, B=None, J=None, rcond=1e-6):
+        """Return the operational-space inertia Lambda = (J B^-1 J^T)^-1, or None.
+
+        Args:
+            q: Joint positions.
+            B: B(q) if already computed (joint order).
+            J: The end-effector Jacobian in base axes if already computed.
+            rcond: J must have 6 singular values above rcond times the largest;
+                otherwise (fewer than 6 joints, or a singularity) None is returned.
+
+        Returns:
+            6 x 6 symmetric matrix [kg, kg·m, kg·m^2] in base axes (linear first), or None.
+        """
+        if J is None:
+            J = self.jacobian(q)
+        if B is None:
+            B = self.inertia(q)
+        if J.shape[1] < 6:
+            return None
+        sigma = np.linalg.svd(J, compute_uv=False)
+        if sigma[-1] <= rcond * sigma[0]:
+            return None
+        X = np.linalg.solve(B, J.T)
+        Lambda = np.linalg.inv(J @ X)
+        return 0.5 * (Lambda + Lambda.T)
+
+    def estimate_external(self, q, qd, qdd, tau_measured, friction=None):
+        """Estimate the external joint torques and the end-effector wrench.
+
+        tau_ext = tau_measured - (B qdd + C qd + F_v qd + F_s sign(qd) + g), and
+        h_e = (J^T)^+ tau_ext: the wrench the end effector exerts on the
+        environment at its origin, in base axes (the sign convention of h_e).
+
+        Returns:
+            (tau_ext [N·m], h_e [N, N·m] or None when J^T has no full column rank).
+        """
+        terms = self.compute(q, qd, qdd, friction=friction)
+        tau_ext = self._vector(tau_measured, 'tau_measured') - terms.tau
+        J = self.jacobian(q)
+        if np.linalg.matrix_rank(J.T) < min(6, self._n):
+            return tau_ext, None
+        h, *_ = np.linalg.lstsq(J.T, tau_ext, rcond=None)
+        return tau_ext, h
 
     def default_friction(self):
         """Return friction-free coefficients sized for this model."""

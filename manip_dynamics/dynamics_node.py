@@ -55,6 +55,7 @@ from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectoryPoint
 
 from manip_dynamics.acceleration import VelocityDifferentiator
 from manip_dynamics.dynamics import DEFAULT_GRAVITY
@@ -70,6 +71,7 @@ from manip_dynamics.health import classify
 from manip_dynamics.health import model_checks
 from manip_dynamics.health import SampleStats
 from manip_dynamics.joint_index import NameIndex
+from manip_dynamics.payload import payload_inertia
 
 NODE_NAME = 'dynamics_node'
 #: Environment variable choosing main()'s executor: 'events' (default) or 'single'.
@@ -111,18 +113,31 @@ OUTPUT_TOPICS = (
     ('~/torques', JointState),
 )
 
+#: Outputs beyond the seed, published before ~/torques when enabled and subscribed:
+#: the Jacobian and task-space inertia for every sample, the forward dynamics and
+#: external-torque estimate for samples that carry measured efforts.
+EXTRA_TOPICS = (
+    ('~/jacobian', Float64MultiArray),
+    ('~/task_space_inertia', Float64MultiArray),
+    ('~/forward_acceleration', JointTrajectory),
+    ('~/estimated_external_torques', JointState),
+    ('~/estimated_wrench', WrenchStamped),
+)
+
 #: Parameters whose YAML value may be written with integers (``[0, 0, -9]``):
 #: they are converted to doubles before declaration.
 DOUBLE_PARAMETERS = ('friction.sign_epsilon', 'wrench_timeout', 'acceleration_filter_cutoff',
-                     'joint_state_timeout', 'diagnostics_period')
-DOUBLE_ARRAY_PARAMETERS = ('gravity', 'friction.viscous', 'friction.coulomb', 'armature')
+                     'joint_state_timeout', 'diagnostics_period', 'payload.mass')
+DOUBLE_ARRAY_PARAMETERS = ('gravity', 'friction.viscous', 'friction.coulomb', 'armature',
+                           'payload.com', 'payload.inertia')
 LOCKED_PREFIX = 'locked_joint_positions.'
 
 #: Parameters that may change at runtime; every other one is read-only.
 RUNTIME_PARAMETERS = ('gravity', 'friction.viscous', 'friction.coulomb',
                       'friction.sign_epsilon', 'wrench_timeout', 'acceleration_source',
                       'acceleration_filter_cutoff', 'command_excludes_gravity',
-                      'joint_state_timeout')
+                      'joint_state_timeout', 'payload.mass', 'payload.com',
+                      'payload.inertia')
 
 
 class ConfigurationError(DynamicsError):
@@ -164,7 +179,7 @@ class Settings:
     """Runtime-changeable values, replaced as a whole so a sample never sees half."""
 
     __slots__ = ('gravity', 'friction', 'wrench_timeout', 'acceleration_source',
-                 'cutoff', 'excludes_gravity', 'joint_state_timeout')
+                 'cutoff', 'excludes_gravity', 'joint_state_timeout', 'payload')
 
     def __init__(self, values, joints):
         def get(name, default):
@@ -203,6 +218,10 @@ class Settings:
         if not math.isfinite(stale) or stale <= 0.0:
             raise InvalidParameterError('joint_state_timeout', stale, 'must be > 0 [s]')
         self.joint_state_timeout = stale
+        payload = (get('payload.mass', 0.0), get('payload.com', [0.0] * 3),
+                   get('payload.inertia', [0.0] * 6))
+        payload_inertia(*payload)  # validates: a non-physical payload is refused here
+        self.payload = payload
 
 
 class Served:
@@ -256,6 +275,13 @@ class Served:
         self.terms = terms
         self.energy = bind(energy, 'data', 2)
         self.command = bind(command, 'data', m)
+        self.extra = {topic: msg_type() for topic, msg_type in EXTRA_TOPICS}
+        matrix_layout(self.extra['~/jacobian'], 6, n)
+        matrix_layout(self.extra['~/task_space_inertia'], 6, 6)
+        self.extra['~/forward_acceleration'].joint_names = joints
+        self.extra['~/forward_acceleration'].points = [JointTrajectoryPoint()]
+        self.extra['~/estimated_external_torques'].name = joints
+        self.extra['~/estimated_wrench'].header.frame_id = model.base_frame
         # tau, B and C summed by dot products: one finiteness test of the result.
         self.finite = (terms.tau, terms.B.reshape(-1), terms.C.reshape(-1), np.ones(n),
                        np.ones(n * n))
@@ -312,6 +338,15 @@ class DynamicsNode(Node):
         self._publishers_by_topic = {
             topic: self.create_publisher(msg_type, topic, OUTPUT_QOS)
             for topic, msg_type in OUTPUT_TOPICS}
+        self._extra_publishers = {
+            topic: self.create_publisher(msg_type, topic, OUTPUT_QOS)
+            for topic, msg_type in EXTRA_TOPICS}
+        self._extras_enabled = {
+            '~/jacobian': self.get_parameter('publish_jacobian').value,
+            '~/task_space_inertia': self.get_parameter('publish_task_space_inertia').value,
+            '~/forward_acceleration': True, '~/estimated_external_torques': True,
+            '~/estimated_wrench': True}
+        self._extras_active = frozenset()
         self._active_topics = ('~/torques',)
         self._active = ()
         self._active_for = None
@@ -470,6 +505,15 @@ class DynamicsNode(Node):
                       False, (1.0e-3, 3600.0))
         self._declare('diagnostics_period', 1.0, 'Period of the /diagnostics report [s]',
                       True, (1.0e-2, 3600.0))
+        self._declare('payload.mass', 0.0, 'Mass of a payload held by the end effector '
+                      '[kg]; 0 = none', False, (0.0, 1.0e4))
+        self._declare('payload.com', [0.0, 0.0, 0.0], 'Payload centre of mass in the '
+                      'end-effector frame [m]', False)
+        self._declare('payload.inertia', [0.0] * 6, 'Payload inertia about its CoM, '
+                      'end-effector axes: ixx, ixy, ixz, iyy, iyz, izz [kg·m^2]', False)
+        self._declare('publish_jacobian', True, 'Publish ~/jacobian (6 x n, base axes)', True)
+        self._declare('publish_task_space_inertia', True, 'Publish ~/task_space_inertia '
+                      '(J B^-1 J^T)^-1 when J has full row rank', True)
 
     def _joints_or_none(self):
         return list(self._served.model.joint_names) if self._served else None
@@ -497,7 +541,8 @@ class DynamicsNode(Node):
         if not changes:
             return result
         for p in parameters:
-            if p.name in ('gravity', 'friction.viscous', 'friction.coulomb') and \
+            if p.name in ('gravity', 'friction.viscous', 'friction.coulomb', 'payload.com',
+                          'payload.inertia') and \
                     p.type_ not in (Parameter.Type.DOUBLE_ARRAY, Parameter.Type.NOT_SET):
                 result.successful = False
                 result.reason = (f'{p.name}: expected a list of doubles (write 0.0, not 0), '
@@ -521,6 +566,7 @@ class DynamicsNode(Node):
         """Make ``settings`` and ``served`` current, between two samples."""
         if served is not None:
             served.model.gravity = settings.gravity
+            served.model.set_payload(*settings.payload)
             served.differentiator.set_cutoff(settings.cutoff)
             previous = self._settings
             if previous is None or settings.acceleration_source != \
@@ -765,6 +811,7 @@ class DynamicsNode(Node):
                     f'joint_states sample rejected ({stats.rejected_total} so far): {err}')
             return
         now = time.monotonic()
+        self._sample_effort = (msg.effort, idx, len(names))
         self._publish(msg.header, terms, served, settings, now)
         self._stats.accept(now, time.perf_counter() - start)
         # q and qd are this sample's own arrays (gathered by index), not the
@@ -776,6 +823,9 @@ class DynamicsNode(Node):
 
     def _refresh_outputs(self, served):
         """Re-read subscriber counts: publish only what someone listens to (and ~/torques)."""
+        self._extras_active = frozenset(
+            topic for topic, publisher in self._extra_publishers.items()
+            if self._extras_enabled[topic] and publisher.get_subscription_count() > 0)
         active = tuple(topic for topic, _ in OUTPUT_TOPICS if topic == '~/torques'
                        or self._publishers_by_topic[topic].get_subscription_count() > 0)
         if active != self._active_topics or served is not self._active_for:
@@ -785,12 +835,74 @@ class DynamicsNode(Node):
                                   isinstance(served.messages[t], JointState))
                                  for t in active)
 
+    def _publish_extras(self, header, terms, served, settings):
+        """Build and publish the enabled, subscribed outputs beyond the seed."""
+        active = self._extras_active
+        model = served.model
+        extra = served.extra
+        q, qd = terms.q, terms.qd
+        J = None
+        if '~/jacobian' in active or '~/task_space_inertia' in active or \
+                '~/estimated_wrench' in active:
+            J = model.jacobian(q)
+        if '~/jacobian' in active:
+            extra['~/jacobian'].data = array('d', J.tobytes())
+            self._extra_publishers['~/jacobian'].publish(extra['~/jacobian'])
+        if '~/task_space_inertia' in active:
+            Lambda = model.task_space_inertia(q, B=terms.B, J=J)
+            if Lambda is None:
+                if self._throttle('task_space_inertia'):
+                    self.get_logger().warning(
+                        '~/task_space_inertia not published: J has no full row rank here '
+                        f'({model.n} joints, or a singular configuration)')
+            else:
+                extra['~/task_space_inertia'].data = array('d', Lambda.tobytes())
+                self._extra_publishers['~/task_space_inertia'].publish(
+                    extra['~/task_space_inertia'])
+        effort, idx, count = self._sample_effort
+        measured = active & {'~/forward_acceleration', '~/estimated_external_torques',
+                             '~/estimated_wrench'}
+        if not measured or len(effort) != count:
+            return  # no measured efforts in this sample: nothing to estimate from
+        tau_meas = np.frombuffer(effort)[idx]
+        if not np.isfinite(tau_meas).all():
+            if self._throttle('effort'):
+                self.get_logger().warning('joint_states effort has NaN/Inf: no forward '
+                                          'dynamics or external-torque estimate')
+            return
+        if '~/forward_acceleration' in active:
+            h = None if not terms.external.any() else terms.h_e
+            qdd = model.forward_dynamics(q, qd, tau_meas, h, None, settings.friction)
+            traj = extra['~/forward_acceleration']
+            traj.header = header
+            point = traj.points[0]
+            point.positions = array('d', q.tobytes())
+            point.velocities = array('d', qd.tobytes())
+            point.accelerations = array('d', qdd.tobytes())
+            self._extra_publishers['~/forward_acceleration'].publish(traj)
+        # tau without J^T h_e is B qdd + C qd + F_v qd + F_s sign(qd) + g.
+        tau_ext = tau_meas - (terms.tau - terms.external)
+        if '~/estimated_external_torques' in active:
+            js = extra['~/estimated_external_torques']
+            js.header = header
+            js.effort = array('d', tau_ext.tobytes())
+            self._extra_publishers['~/estimated_external_torques'].publish(js)
+        if '~/estimated_wrench' in active:
+            h_est, *_ = np.linalg.lstsq(J.T, tau_ext, rcond=None)
+            w = extra['~/estimated_wrench']
+            w.header.stamp = header.stamp
+            f, m = w.wrench.force, w.wrench.torque
+            f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in h_est)
+            self._extra_publishers['~/estimated_wrench'].publish(w)
+
     def _publish(self, header, terms, served, settings, now):
         if now >= self._refresh_after or now - self._previous_sample > OUTPUT_IDLE_S \
                 or served is not self._active_for:
             self._refresh_outputs(served)
             self._refresh_after = now + OUTPUT_REFRESH_S
         self._previous_sample = now
+        if self._extras_active:
+            self._publish_extras(header, terms, served, settings)
         active = self._active_topics
         if '~/energy' in active:
             energy = served.energy

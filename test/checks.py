@@ -242,3 +242,14 @@ def random_states(model, count, seed):
     upper = np.minimum(model.upperPositionLimit, 2.5)
     return [(rng.uniform(lower, upper), rng.normal(0.0, 1.5, model.nv),
              rng.normal(0.0, 2.0, model.nv)) for _ in range(count)]
+
+
+def welded_urdf(urdf, parent, mass, com, inertia):
+    """Return the URDF with a payload link welded to ``parent``."""
+    ixx, ixy, ixz, iyy, iyz, izz = inertia
+    link = (f'<link name="payload"><inertial><origin xyz="{com[0]} {com[1]} {com[2]}" '
+            f'rpy="0 0 0"/><mass value="{mass}"/><inertia ixx="{ixx}" ixy="{ixy}" '
+            f'ixz="{ixz}" iyy="{iyy}" iyz="{iyz}" izz="{izz}"/></inertial></link>'
+            f'<joint name="payload_joint" type="fixed"><parent link="{parent}"/>'
+            '<child link="payload"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>')
+    return urdf.replace('</robot>', link + '</robot>')

@@ -19,6 +19,7 @@ import pinocchio as pin
 import pytest
 
 from checks import assert_allclose
+from checks import welded_urdf
 from manip_dynamics.errors import DimensionError
 from manip_dynamics.errors import DynamicsError
 from manip_dynamics.errors import InvalidParameterError
@@ -33,17 +34,6 @@ PANDA = [f'panda_joint{i}' for i in range(1, 8)]
 MASS = 1.7
 COM = (0.02, -0.01, 0.09)
 INERTIA = (0.012, 0.001, -0.002, 0.010, 0.0005, 0.008)
-
-
-def welded_urdf(urdf, parent, mass, com, inertia):
-    """Return the URDF with a payload link welded to ``parent``."""
-    ixx, ixy, ixz, iyy, iyz, izz = inertia
-    link = (f'<link name="payload"><inertial><origin xyz="{com[0]} {com[1]} {com[2]}" '
-            f'rpy="0 0 0"/><mass value="{mass}"/><inertia ixx="{ixx}" ixy="{ixy}" '
-            f'ixz="{ixz}" iyy="{iyy}" iyz="{iyz}" izz="{izz}"/></inertial></link>'
-            f'<joint name="payload_joint" type="fixed"><parent link="{parent}"/>'
-            '<child link="payload"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>')
-    return urdf.replace('</robot>', link + '</robot>')
 
 
 @pytest.fixture(scope='module')
