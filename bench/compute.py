@@ -83,12 +83,20 @@ def publish_mode(mode):
         cls.publish, cls.get_subscription_count = saved
 
 
-def make_node(context, robot, joints, wrench=False):
-    """Build a dynamics_node for ``robot`` with friction on (and a wrench and qdd)."""
+def make_node(context, robot, joints, wrench=False, extras=False):
+    """Build a dynamics_node for ``robot`` with friction on (and a wrench and qdd).
+
+    With ``extras`` False the outputs beyond the seed's equation (~/jacobian,
+    ~/task_space_inertia) are switched off, and :func:`states` sends no efforts, so
+    the forward dynamics and external-torque estimates are not computed either:
+    the figure is the seed's terms, the same work as the bare Pinocchio calls.
+    """
     n = DynamicsModel.from_robot_name(robot, joints=joints).n
     params = [Parameter('robot_model', value=robot),
               Parameter('friction.viscous', value=[0.3] * n),
-              Parameter('friction.coulomb', value=[0.5] * n)]
+              Parameter('friction.coulomb', value=[0.5] * n),
+              Parameter('publish_jacobian', value=extras),
+              Parameter('publish_task_space_inertia', value=extras)]
     if joints:
         params.append(Parameter('joints', value=list(joints)))
     if wrench:
@@ -109,8 +117,8 @@ def make_node(context, robot, joints, wrench=False):
     return node
 
 
-def states(model, count=STATES, seed=0):
-    """Return ``count`` JointState messages (as a driver sends them) and their (q, v)."""
+def states(model, count=STATES, seed=0, effort=False):
+    """Return ``count`` JointState messages and their (q, v); efforts only if asked."""
     rng = np.random.default_rng(seed)
     lower, upper = model.position_limits
     lower = np.where(np.isfinite(lower), lower, -np.pi)
@@ -124,7 +132,8 @@ def states(model, count=STATES, seed=0):
         msg.name = list(model.joint_names)
         msg.position = q.tolist()
         msg.velocity = qd.tolist()
-        msg.effort = [0.0] * model.n
+        if effort:
+            msg.effort = rng.uniform(-5.0, 5.0, model.n).tolist()
         msgs.append(msg)
         pin_states.append((model.configuration(q), np.asarray(qd)[_perm(model)].copy()))
     return msgs, pin_states
@@ -222,13 +231,13 @@ def summarize(node_t, bare_t):
     return out
 
 
-def measure(context, label, robot, joints, mode, samples, wrench=False):
+def measure(context, label, robot, joints, mode, samples, wrench=False, extras=False):
     """Measure one model in one publish mode; return the summary."""
     with publish_mode(mode):
-        node = make_node(context, robot, joints, wrench)
+        node = make_node(context, robot, joints, wrench, extras)
         try:
             model = node._served.model
-            msgs, pin_states = states(model)
+            msgs, pin_states = states(model, effort=extras)
             node_t, bare_t = time_interleaved(node._on_joint_state, msgs,
                                               bare_calls(model, wrench), pin_states, samples)
             result = summarize(node_t, bare_t)
@@ -320,6 +329,9 @@ def run(quick=False):
                     measure(context, label, robot, joints, mode, samples))
         results['compute'].append(measure(context, 'panda + h_e + qdd (topic)', 'panda',
                                           None, 'stub', samples, wrench=True))
+        results['compute'].append(measure(
+            context, 'panda + J, Lambda, ABA, tau_ext, h_e estimate (efforts)', 'panda', None,
+            'stub', samples, extras=True))
         for label in ('panda', 'ur5'):
             robot, joints = MODELS[label]
             results['compute'].append(measure_paced(context, label, robot, joints,

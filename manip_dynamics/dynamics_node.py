@@ -971,6 +971,9 @@ def _run(args):
     # land inside whatever callback is running (the events executor logs that as a
     # FATAL callback error). A no-op Python handler leaves the stop to rclpy alone.
     signal.signal(signal.SIGINT, lambda signum, frame: None)
+    # Absurd inputs (1e308) overflow inside numpy; every result is checked for
+    # finiteness and such a sample is rejected, so numpy's own warning is noise.
+    np.seterr(over='ignore', invalid='ignore')
     rclpy.init(args=args)
     node = None
     code = 0
