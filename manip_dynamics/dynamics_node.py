@@ -842,8 +842,7 @@ class DynamicsNode(Node):
         extra = served.extra
         q, qd = terms.q, terms.qd
         J = None
-        if '~/jacobian' in active or '~/task_space_inertia' in active or \
-                '~/estimated_wrench' in active:
+        if '~/jacobian' in active or '~/task_space_inertia' in active:
             J = model.jacobian(q)
         if '~/jacobian' in active:
             extra['~/jacobian'].data = array('d', J.tobytes())
@@ -888,6 +887,8 @@ class DynamicsNode(Node):
             js.effort = array('d', tau_ext.tobytes())
             self._extra_publishers['~/estimated_external_torques'].publish(js)
         if '~/estimated_wrench' in active:
+            if J is None:
+                J = model.jacobian(q)
             h_est, *_ = np.linalg.lstsq(J.T, tau_ext, rcond=None)
             w = extra['~/estimated_wrench']
             w.header.stamp = header.stamp
