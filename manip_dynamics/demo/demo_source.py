@@ -38,7 +38,6 @@ model's base frame for ``--wrench-on`` seconds, then zeros for
 
 import argparse
 from array import array
-import signal
 import sys
 import time
 
@@ -46,7 +45,6 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
@@ -54,6 +52,7 @@ from rclpy.qos import ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 
+from manip_dynamics.demo.spinning import run_node
 from manip_dynamics.dynamics import DynamicsModel
 from manip_dynamics.errors import DynamicsError
 from manip_dynamics.trajectory import SAMPLE_WRENCH
@@ -223,31 +222,19 @@ def main(args=None):
 
 
 def _run(argv, model, options):
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = DemoJointStates(model, options.rate, options.node,
+    def make():
+        return DemoJointStates(model, options.rate, options.node,
                                None if options.no_wrench else options.wrench,
                                options.wrench_on, options.wrench_off)
+
+    def run(node):
         if options.duration is None:
             rclpy.spin(node)
-        else:
-            deadline = time.monotonic() + options.duration
-            while time.monotonic() < deadline:
-                rclpy.spin_once(node, timeout_sec=0.05)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        # A signal shuts the context down between two steps of the executor,
-        # which may then fail (e.g. 'the given context is not valid'): a stop too.
-        if rclpy.ok():
-            raise
-    finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+            return
+        deadline = time.monotonic() + options.duration
+        while time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+    return run_node(argv, make, run)
 
 
 if __name__ == '__main__':

@@ -35,13 +35,10 @@ line. Example::
 import argparse
 from collections import deque
 from collections import OrderedDict
-import signal
 import sys
 import time
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
@@ -49,6 +46,8 @@ from rclpy.qos import ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+
+from manip_dynamics.demo.spinning import run_node
 
 NODE_NAME = 'dynamics_live_view'
 #: JointState topics of the node, with the column each one fills.
@@ -221,24 +220,8 @@ def main(args=None):
 
 
 def _run(argv, options):
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = LiveView(options.node, options.refresh, options.window, options.count)
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        # A signal shuts the context down between two steps of the executor,
-        # which may then fail (e.g. 'the given context is not valid'): a stop too.
-        if rclpy.ok():
-            raise
-    finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(argv, lambda: LiveView(options.node, options.refresh, options.window,
+                                           options.count))
 
 
 if __name__ == '__main__':
