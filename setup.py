@@ -41,9 +41,9 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'dynamics_node = manip_dynamics.dynamics_node:main',
-            'dynamics_terms = manip_dynamics.terms_report:main',
-            'dynamics_plot = manip_dynamics.plot:main',
+            'dynamics_node = manip_dynamics.node.dynamics_node:main',
+            'dynamics_terms = manip_dynamics.tools.terms_report:main',
+            'dynamics_plot = manip_dynamics.tools.plot:main',
             'demo_joint_states = manip_dynamics.demo.demo_source:main',
             'dynamics_live_view = manip_dynamics.demo.live_view:main',
             'dynamics_record = manip_dynamics.demo.recorder:main',

@@ -62,8 +62,8 @@ from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 import manip_dynamics
-from manip_dynamics.dynamics import DynamicsModel
-from manip_dynamics.dynamics_node import DynamicsNode
+from manip_dynamics.core.model import DynamicsModel
+from manip_dynamics.node.dynamics_node import DynamicsNode
 
 STATES = 64
 

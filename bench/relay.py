@@ -91,7 +91,7 @@ def main(argv=None):
     node = None
     try:
         if args.node:
-            from manip_dynamics.dynamics_node import DynamicsNode
+            from manip_dynamics.node.dynamics_node import DynamicsNode
             node = DynamicsNode()
         else:
             node = Relay(args.reliability)

@@ -307,7 +307,7 @@ def _scaling(results, add):
             f'{fit["overhead"][1]:.2f} + {fit["overhead"][0]:.3f}·n µs. Pinocchio grows with '
             'n (O(n) recursions, O(n²) entries of B and C); the node adds a near-constant '
             'cost, the same number of Python lines and C calls whatever n is (what '
-            '`test/test_hot_path.py` guards).')
+            '`test/node/test_hot_path.py` guards).')
         add('')
 
 

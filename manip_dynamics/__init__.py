@@ -14,19 +14,21 @@
 
 """Full rigid-body dynamic model of a serial manipulator, served to controllers.
 
-The ROS-free core lives in :mod:`manip_dynamics.dynamics` (the terms of
-tau = B(q) qdd + C(q, qd) qd + F_v qd + F_s sign(qd) + g(q) + J(q)^T h_e),
-:mod:`manip_dynamics.robot_model` (URDF / example-robot-data loading, joint
-selection), :mod:`manip_dynamics.friction`, :mod:`manip_dynamics.wrench`,
-:mod:`manip_dynamics.trajectory` (the demo excitation) and
-:mod:`manip_dynamics.plot`. rclpy is imported only by the node,
-:mod:`manip_dynamics.dynamics_node`, and by the demo tools in
-:mod:`manip_dynamics.demo`.
+The package has four parts (the README's "Code map" says where to add things):
+
+* :mod:`manip_dynamics.core`: the maths, free of ROS (numpy and Pinocchio only):
+  the terms of tau = B(q) qdd + C(q, qd) qd + F_v qd + F_s sign(qd) + g(q) + J(q)^T h_e,
+  model loading, friction, the wrench convention, the payload, estimates, errors.
+* :mod:`manip_dynamics.node`: ``dynamics_node``, the ROS 2 node serving the core,
+  split by responsibility (parameters, model, inputs, outputs, serving, diagnostics).
+* :mod:`manip_dynamics.tools`: offline tools (plots, a terms report, the demo trajectory).
+* :mod:`manip_dynamics.demo`: ROS demo tools (a joint-state source, a live view, a
+  recorder, a launcher).
 """
 
-from manip_dynamics.dynamics import DynamicsModel
-from manip_dynamics.dynamics import DynamicsTerms
-from manip_dynamics.errors import DynamicsError
-from manip_dynamics.friction import Friction
+from manip_dynamics.core.errors import DynamicsError
+from manip_dynamics.core.friction import Friction
+from manip_dynamics.core.model import DynamicsModel
+from manip_dynamics.core.model import DynamicsTerms
 
 __all__ = ['DynamicsError', 'DynamicsModel', 'DynamicsTerms', 'Friction']

@@ -12,10 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Test-session set-up: a DDS domain of this run's own, on loopback only."""
+"""Test-session set-up: a DDS domain of this run's own, on loopback only, and helpers."""
 
 import os
 import random
+import sys
 
 # Set before any rclpy.init or node subprocess, so they all inherit it. A
 # random domain per run keeps concurrent runs (two CI jobs, a developer's
@@ -24,3 +25,6 @@ if 'MANIP_DYNAMICS_KEEP_DOMAIN' not in os.environ:
     os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 100))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+
+# The shared helpers (checks, ros_harness) live here, beside the mirrored test folders.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))

@@ -45,7 +45,7 @@ from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from manip_dynamics.dynamics_node import OUTPUT_TOPICS
+from manip_dynamics.node.dynamics_node import OUTPUT_TOPICS
 
 PROBE_COUNT = itertools.count()
 NODE = '/dynamics_node'
@@ -57,7 +57,7 @@ def node_command():
     script = os.path.join(os.path.dirname(sys.executable), 'dynamics_node')
     if os.path.exists(script):
         return [script]
-    return [sys.executable, '-m', 'manip_dynamics.dynamics_node']
+    return [sys.executable, '-m', 'manip_dynamics.node.dynamics_node']
 
 
 def write_params(parameters, node_name='dynamics_node', directory=None):

@@ -45,7 +45,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGE = 'manip_dynamics'
 SCRIPTS = ('dynamics_node', 'dynamics_terms', 'dynamics_plot', 'demo_joint_states',
            'dynamics_live_view', 'dynamics_record', 'dynamics_demo')
-RESOLVE = ('import manip_dynamics.dynamics_node as m\n'
+RESOLVE = ('import manip_dynamics.node.dynamics_node as m\n'
            'from ament_index_python.packages import get_package_prefix\n'
            "print(get_package_prefix('manip_dynamics'))\n"
            'print(m.__file__)\n')

@@ -27,7 +27,7 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
-from manip_dynamics.dynamics_node import DynamicsNode
+from manip_dynamics.node.dynamics_node import DynamicsNode
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NODE_INTERNAL_TOPICS = {'/rosout', '/parameter_events'}

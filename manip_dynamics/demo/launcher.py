@@ -197,7 +197,7 @@ def start(args, directory, children):
     if args.acceleration_source:
         node_args += ['-p', f'acceleration_source:={args.acceleration_source}']
     source_args = source_options(parameters, directory)
-    children.append(Child(NODE_NAME, f'{PACKAGE}.dynamics_node', node_args))
+    children.append(Child(NODE_NAME, f'{PACKAGE}.node.dynamics_node', node_args))
     children.append(Child('dynamics_live_view', f'{PACKAGE}.demo.live_view',
                           ['--refresh', str(args.refresh), '--node', NODE_NAME] + ros_args))
     children.append(Child('demo_joint_states', f'{PACKAGE}.demo.demo_source',

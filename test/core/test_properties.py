@@ -33,7 +33,7 @@ import pytest
 from checks import assert_allclose
 from manip_dynamics import DynamicsModel
 from manip_dynamics import Friction
-from manip_dynamics.errors import DynamicsError
+from manip_dynamics.core.errors import DynamicsError
 
 ROBOTS = ('panda', 'ur5')
 SETTINGS = settings(max_examples=40, deadline=None,

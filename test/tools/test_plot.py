@@ -13,7 +13,7 @@
 # limitations under the License.
 
 
-"""Tests of manip_dynamics.plot: the PNG is written, non-trivial, and its lines add up to tau.
+"""Tests of tools.plot: the PNG is written, non-trivial, and its lines add up to tau.
 
 Offline data comes from the core along the generated trajectory; the
 recording case uses a synthetic .npz in ``dynamics_record``'s format, built
@@ -32,9 +32,9 @@ import pytest
 from checks import assert_allclose
 from manip_dynamics import DynamicsModel
 from manip_dynamics import Friction
-from manip_dynamics import plot
-from manip_dynamics.trajectory import SAMPLE_WRENCH
-from manip_dynamics.trajectory import SinusoidTrajectory
+from manip_dynamics.tools import plot
+from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
+from manip_dynamics.tools.trajectory import SinusoidTrajectory
 
 TERM_KEYS = [key for key, _, _ in plot.TERMS]
 
@@ -42,7 +42,9 @@ TERM_KEYS = [key for key, _, _ in plot.TERMS]
 def console_script(name):
     """Return the argv prefix of a console script of the package."""
     script = os.path.join(os.path.dirname(sys.executable), name)
-    return [script] if os.path.exists(script) else [sys.executable, '-m', 'manip_dynamics.plot']
+    if os.path.exists(script):
+        return [script]
+    return [sys.executable, '-m', 'manip_dynamics.tools.plot']
 
 
 def check_png(path, min_bytes=30_000):
@@ -160,7 +162,7 @@ def test_offline_lines_add_up(panda):
 
 def test_plot_needs_no_ros():
     """Importing the plot module (and through it the core) does not import rclpy."""
-    done = subprocess.run([sys.executable, '-c', 'import sys; import manip_dynamics.plot; '
+    done = subprocess.run([sys.executable, '-c', 'import sys; import manip_dynamics.tools.plot; '
                            "print(sorted(m for m in sys.modules if m.startswith('rclpy')))"],
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Tests of manip_dynamics.robot_model: loading, joint selection, locking, joint types.
+"""Tests of manip_dynamics.core.robot_model: loading, joint selection, locking, joint types.
 
 A model with locked joints must equal the full model's sub-blocks at the
 locked position; a shuffled joint list must permute every term; continuous
@@ -36,11 +36,11 @@ from checks import PLANAR_GRAVITY
 from checks import reference_model
 from checks import UR5_ARM
 from manip_dynamics import DynamicsModel
-from manip_dynamics import robot_model
-from manip_dynamics.errors import InvalidParameterError
-from manip_dynamics.errors import ModelLoadError
-from manip_dynamics.errors import UnknownJointError
-from manip_dynamics.errors import UnsupportedJointError
+from manip_dynamics.core import robot_model
+from manip_dynamics.core.errors import InvalidParameterError
+from manip_dynamics.core.errors import ModelLoadError
+from manip_dynamics.core.errors import UnknownJointError
+from manip_dynamics.core.errors import UnsupportedJointError
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

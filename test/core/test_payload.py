@@ -20,15 +20,15 @@ import pytest
 
 from checks import assert_allclose
 from checks import welded_urdf
-from manip_dynamics.errors import DimensionError
-from manip_dynamics.errors import DynamicsError
-from manip_dynamics.errors import InvalidParameterError
-from manip_dynamics.payload import merged_inertia
-from manip_dynamics.payload import payload_inertia
-from manip_dynamics.robot_model import build_model
-from manip_dynamics.robot_model import reduce_model
-from manip_dynamics.robot_model import urdf_from_file
-from manip_dynamics.robot_model import urdf_path_from_robot_name
+from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.errors import DynamicsError
+from manip_dynamics.core.errors import InvalidParameterError
+from manip_dynamics.core.payload import merged_inertia
+from manip_dynamics.core.payload import payload_inertia
+from manip_dynamics.core.robot_model import build_model
+from manip_dynamics.core.robot_model import reduce_model
+from manip_dynamics.core.robot_model import urdf_from_file
+from manip_dynamics.core.robot_model import urdf_path_from_robot_name
 
 PANDA = [f'panda_joint{i}' for i in range(1, 8)]
 MASS = 1.7

@@ -16,7 +16,7 @@
 """dynamics_node: serves B, C, g, friction, J^T h_e and tau for each JointState.
 
 The only module of manip_dynamics that imports rclpy. It is a thin layer:
-parameters and messages in, :class:`manip_dynamics.dynamics.DynamicsModel`
+parameters and messages in, :class:`manip_dynamics.core.model.DynamicsModel`
 for the maths, preallocated messages out. The topic and parameter contract
 is documented in the README (its tables are checked against this module).
 """
@@ -57,21 +57,23 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 
-from manip_dynamics.acceleration import VelocityDifferentiator
-from manip_dynamics.dynamics import DEFAULT_GRAVITY
-from manip_dynamics.dynamics import DynamicsModel
-from manip_dynamics.dynamics import DynamicsTerms
-from manip_dynamics.errors import DimensionError
-from manip_dynamics.errors import DynamicsError
-from manip_dynamics.errors import InvalidParameterError
-from manip_dynamics.errors import NonFiniteError
-from manip_dynamics.errors import UnknownJointError
-from manip_dynamics.friction import Friction
-from manip_dynamics.health import classify
-from manip_dynamics.health import model_checks
-from manip_dynamics.health import SampleStats
-from manip_dynamics.joint_index import NameIndex
-from manip_dynamics.payload import payload_inertia
+from manip_dynamics.core.acceleration import VelocityDifferentiator
+from manip_dynamics.core.checks import model_checks
+from manip_dynamics.core.errors import ConfigurationError
+from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.errors import DynamicsError
+from manip_dynamics.core.errors import InvalidParameterError
+from manip_dynamics.core.errors import NonFiniteError
+from manip_dynamics.core.errors import SampleError
+from manip_dynamics.core.errors import UnknownJointError
+from manip_dynamics.core.friction import Friction
+from manip_dynamics.core.model import DEFAULT_GRAVITY
+from manip_dynamics.core.model import DynamicsModel
+from manip_dynamics.core.model import DynamicsTerms
+from manip_dynamics.core.payload import payload_inertia
+from manip_dynamics.node.health import classify
+from manip_dynamics.node.health import SampleStats
+from manip_dynamics.node.joint_index import NameIndex
 
 NODE_NAME = 'dynamics_node'
 #: Environment variable choosing main()'s executor: 'events' (default) or 'single'.
@@ -138,23 +140,6 @@ RUNTIME_PARAMETERS = ('gravity', 'friction.viscous', 'friction.coulomb',
                       'acceleration_filter_cutoff', 'command_excludes_gravity',
                       'joint_state_timeout', 'payload.mass', 'payload.com',
                       'payload.inertia')
-
-
-class ConfigurationError(DynamicsError):
-    """The node's parameters do not describe a usable configuration."""
-
-
-class SampleError(DynamicsError):
-    """A message is malformed (array lengths, overflow) and is dropped.
-
-    Args:
-        text: What is wrong.
-        reason: The /diagnostics counter it adds to (see health.REJECT_REASONS).
-    """
-
-    def __init__(self, text, reason='length_mismatch'):
-        self.reason = reason
-        super().__init__(text)
 
 
 def matrix_layout(msg, n, m):

@@ -79,7 +79,7 @@ class SinusoidTrajectory:
 
     @classmethod
     def from_model(cls, model, **options):
-        """Build one inside a :class:`~manip_dynamics.dynamics.DynamicsModel`'s limits."""
+        """Build one inside a :class:`~manip_dynamics.core.model.DynamicsModel`'s limits."""
         lower, upper = model.position_limits
         return cls(lower, upper, **options)
 

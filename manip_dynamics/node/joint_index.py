@@ -25,21 +25,7 @@ comparison and no Python loop.
 
 import numpy as np
 
-from manip_dynamics.errors import DynamicsError
-
-
-class MissingJointError(DynamicsError):
-    """A message lacks a configured joint, or names a joint twice."""
-
-    def __init__(self, what, missing=(), duplicate=()):
-        self.missing = list(missing)
-        self.duplicate = list(duplicate)
-        parts = []
-        if self.missing:
-            parts.append(f'missing joint(s) {self.missing}')
-        if self.duplicate:
-            parts.append(f'duplicate joint name(s) {self.duplicate}')
-        super().__init__(f'{what}: ' + ' and '.join(parts))
+from manip_dynamics.core.errors import MissingJointError
 
 
 class NameIndex:

@@ -104,3 +104,34 @@ class ModelLoadError(DynamicsError):
         self.source = source
         self.reason = reason
         super().__init__(f'cannot load robot model from {source}: {reason}')
+
+
+class MissingJointError(DynamicsError):
+    """A message lacks a configured joint, or names a joint twice."""
+
+    def __init__(self, what, missing=(), duplicate=()):
+        self.missing = list(missing)
+        self.duplicate = list(duplicate)
+        parts = []
+        if self.missing:
+            parts.append(f'missing joint(s) {self.missing}')
+        if self.duplicate:
+            parts.append(f'duplicate joint name(s) {self.duplicate}')
+        super().__init__(f'{what}: ' + ' and '.join(parts))
+
+
+class SampleError(DynamicsError):
+    """A message is malformed (array lengths, overflow) and is dropped.
+
+    Args:
+        text: What is wrong.
+        reason: The /diagnostics counter it adds to (``rejected.<reason>``).
+    """
+
+    def __init__(self, text, reason='length_mismatch'):
+        self.reason = reason
+        super().__init__(text)
+
+
+class ConfigurationError(DynamicsError):
+    """The node's parameters do not describe a usable configuration."""

@@ -45,12 +45,12 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 import numpy as np
 
-from manip_dynamics.dynamics import DynamicsModel
-from manip_dynamics.errors import DynamicsError
-from manip_dynamics.friction import Friction
-from manip_dynamics.trajectory import SAMPLE_WRENCH
-from manip_dynamics.trajectory import SinusoidTrajectory
-from manip_dynamics.trajectory import wrench_is_on
+from manip_dynamics.core.errors import DynamicsError
+from manip_dynamics.core.friction import Friction
+from manip_dynamics.core.model import DynamicsModel
+from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
+from manip_dynamics.tools.trajectory import SinusoidTrajectory
+from manip_dynamics.tools.trajectory import wrench_is_on
 
 #: The contributions of tau, in plotting order: (data key, label, colour).
 TERMS = (

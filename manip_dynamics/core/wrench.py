@@ -28,8 +28,8 @@ application: only the axes change.
 
 import numpy as np
 
-from manip_dynamics.errors import DimensionError
-from manip_dynamics.errors import NonFiniteError
+from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.errors import NonFiniteError
 
 WRENCH_LABELS = ('force.x', 'force.y', 'force.z', 'torque.x', 'torque.y', 'torque.z')
 

@@ -362,8 +362,8 @@ def test_robot_description_topic():
     from rclpy.qos import QoSProfile
     from rclpy.qos import ReliabilityPolicy
 
-    from manip_dynamics.robot_model import urdf_from_file
-    from manip_dynamics.robot_model import urdf_path_from_robot_name
+    from manip_dynamics.core.robot_model import urdf_from_file
+    from manip_dynamics.core.robot_model import urdf_path_from_robot_name
 
     urdf = urdf_from_file(urdf_path_from_robot_name('ur5'))
     session = Session({'use_robot_description_topic': True, 'robot_model': 'panda'},

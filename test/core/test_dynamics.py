@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Tests of manip_dynamics.dynamics: every term of the equation of motion.
+"""Tests of manip_dynamics.core.model: every term of the equation of motion.
 
 Each term is checked against a route that does not go through the package:
 the seed's partial-Jacobian sum for B, the Christoffel symbols of numerical
@@ -38,10 +38,10 @@ from checks import virtual_work_torques
 from manip_dynamics import DynamicsError
 from manip_dynamics import DynamicsModel
 from manip_dynamics import Friction
-from manip_dynamics.errors import DimensionError
-from manip_dynamics.errors import InvalidParameterError
-from manip_dynamics.errors import NonFiniteError
-from manip_dynamics.errors import UnknownFrameError
+from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.errors import InvalidParameterError
+from manip_dynamics.core.errors import NonFiniteError
+from manip_dynamics.core.errors import UnknownFrameError
 
 LOCAL = pin.ReferenceFrame.LOCAL
 TILTED_GRAVITY = (1.2, -6.0, -7.5)

@@ -12,20 +12,16 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Health bookkeeping of the node, free of ROS: counters, timing and model checks.
+"""Health bookkeeping of the node, free of ROS: sample counters and compute timing.
 
 :class:`SampleStats` counts accepted and rejected samples (by reason) and the
-per-sample compute time over a reporting window; :func:`model_checks`
-verifies, at the latest state, two identities the controllers rely on: B(q)
-is positive definite, and Bdot - 2C is skew-symmetric (Bdot by a central
-difference along qd). The node publishes both on /diagnostics.
+per-sample compute time over a reporting window; :func:`classify` maps the
+error that rejected a sample to its /diagnostics counter.
 """
 
-import numpy as np
-
-from manip_dynamics.errors import DimensionError
-from manip_dynamics.errors import NonFiniteError
-from manip_dynamics.joint_index import MissingJointError
+from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.errors import MissingJointError
+from manip_dynamics.core.errors import NonFiniteError
 
 #: Reasons a joint_states sample is rejected, as counted on /diagnostics.
 REJECT_REASONS = ('missing_joint', 'duplicate_joint', 'length_mismatch', 'non_finite',
@@ -93,24 +89,3 @@ class SampleStats:
         self._compute_sum = 0.0
         self._compute_max = 0.0
         return figures
-
-
-def model_checks(model, q, qd, eps=1e-6):
-    """Check B(q) > 0 and Bdot - 2C skew at (q, qd).
-
-    Returns:
-        dict with ``b_min_eigenvalue`` [kg·m^2], ``b_positive_definite`` (bool) and
-        ``skew_residual``: max |N + N^T| of N = Bdot - 2C, relative to 1 + max |C|.
-    """
-    q = np.asarray(q, dtype=float)
-    qd = np.asarray(qd, dtype=float)
-    B = model.inertia(q)
-    eigenvalues = np.linalg.eigvalsh(B)
-    C = model.coriolis_matrix(q, qd)
-    Bdot = (model.inertia(q + eps * qd) - model.inertia(q - eps * qd)) / (2.0 * eps)
-    N = Bdot - 2.0 * C
-    return {
-        'b_min_eigenvalue': float(eigenvalues[0]),
-        'b_positive_definite': bool(eigenvalues[0] > 0.0),
-        'skew_residual': float(np.abs(N + N.T).max() / (1.0 + np.abs(C).max())),
-    }

@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from manip_dynamics.errors import InvalidParameterError
+from manip_dynamics.core.errors import InvalidParameterError
 
 
 class VelocityDifferentiator:

@@ -25,8 +25,8 @@ as a URDF link welded to the end effector would be merged.
 import numpy as np
 import pinocchio as pin
 
-from manip_dynamics.errors import DimensionError
-from manip_dynamics.errors import InvalidParameterError
+from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.errors import InvalidParameterError
 
 #: Relative slack allowed on the triangle inequalities of the principal moments.
 TRIANGLE_TOLERANCE = 1e-9

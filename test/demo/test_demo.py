@@ -40,8 +40,8 @@ from sensor_msgs.msg import JointState
 
 from checks import assert_allclose
 from manip_dynamics import DynamicsModel
-from manip_dynamics import plot
-from manip_dynamics.trajectory import SAMPLE_WRENCH
+from manip_dynamics.tools import plot
+from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
 from ros_harness import Probe
 
 MODULES = {'demo_joint_states': 'manip_dynamics.demo.demo_source',

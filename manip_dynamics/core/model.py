@@ -39,17 +39,17 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from manip_dynamics import robot_model
-from manip_dynamics.errors import DimensionError
-from manip_dynamics.errors import InvalidParameterError
-from manip_dynamics.errors import NonFiniteError
-from manip_dynamics.errors import UnknownFrameError
-from manip_dynamics.friction import as_coefficients
-from manip_dynamics.friction import Friction
-from manip_dynamics.payload import merged_inertia
-from manip_dynamics.payload import payload_inertia
-from manip_dynamics.wrench import as_wrench
-from manip_dynamics.wrench import rotate_to_base
+from manip_dynamics.core import robot_model
+from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.errors import InvalidParameterError
+from manip_dynamics.core.errors import NonFiniteError
+from manip_dynamics.core.errors import UnknownFrameError
+from manip_dynamics.core.friction import as_coefficients
+from manip_dynamics.core.friction import Friction
+from manip_dynamics.core.payload import merged_inertia
+from manip_dynamics.core.payload import payload_inertia
+from manip_dynamics.core.wrench import as_wrench
+from manip_dynamics.core.wrench import rotate_to_base
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -159,7 +159,7 @@ class DynamicsModel:
 
         Keyword Args:
             joints: Joint names used as coordinates, in output order
-                (default: the arm chain, see :mod:`manip_dynamics.robot_model`).
+                (default: the arm chain, see :mod:`manip_dynamics.core.robot_model`).
             locked_joint_positions: Mapping name -> position for locked joints.
             gravity: Gravity acceleration g0 in base axes [m/s^2].
             armature: Motor/rotor inertia per joint, reflected [kg·m^2].
@@ -481,7 +481,7 @@ class DynamicsModel:
         """Attach a payload to the end-effector body, replacing any previous one.
 
         The payload's CoM and inertia are given in the end-effector frame (see
-        :mod:`manip_dynamics.payload`); every term changes as if the URDF had the
+        :mod:`manip_dynamics.core.payload`); every term changes as if the URDF had the
         payload welded to the end-effector link. Mass 0 removes it.
 
         Raises:

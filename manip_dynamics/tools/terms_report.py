@@ -25,9 +25,9 @@ import sys
 
 import numpy as np
 
-from manip_dynamics.dynamics import DynamicsModel
-from manip_dynamics.errors import DynamicsError
-from manip_dynamics.friction import Friction
+from manip_dynamics.core.errors import DynamicsError
+from manip_dynamics.core.friction import Friction
+from manip_dynamics.core.model import DynamicsModel
 
 
 def parse_args(argv):

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Tests of manip_dynamics.wrench: the sign, point and axes of the external wrench h_e.
+"""Tests of manip_dynamics.core.wrench: the sign, point and axes of the external wrench h_e.
 
 h_e = [f; mu] is what the end-effector exerts on the environment at its
 frame's origin, so the joints must supply +J^T h_e. The torques are checked
@@ -36,11 +36,11 @@ from checks import reference_model
 from checks import reference_placement
 from checks import virtual_work_torques
 from manip_dynamics import DynamicsModel
-from manip_dynamics.errors import DimensionError
-from manip_dynamics.errors import NonFiniteError
-from manip_dynamics.errors import UnknownFrameError
-from manip_dynamics.wrench import as_wrench
-from manip_dynamics.wrench import rotate_to_base
+from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.errors import NonFiniteError
+from manip_dynamics.core.errors import UnknownFrameError
+from manip_dynamics.core.wrench import as_wrench
+from manip_dynamics.core.wrench import rotate_to_base
 
 ROBOTS = {
     # name: (end-effector frame, third frames whose axes a wrench may be given in)

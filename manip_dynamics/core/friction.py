@@ -23,8 +23,8 @@ exact sign, with sign(0) = 0.
 
 import numpy as np
 
-from manip_dynamics.errors import DimensionError
-from manip_dynamics.errors import InvalidParameterError
+from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.errors import InvalidParameterError
 
 
 def as_coefficients(name, values, n, names=None):

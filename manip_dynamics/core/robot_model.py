@@ -37,10 +37,10 @@ import xml.etree.ElementTree as ElementTree
 import numpy as np
 import pinocchio as pin
 
-from manip_dynamics.errors import InvalidParameterError
-from manip_dynamics.errors import ModelLoadError
-from manip_dynamics.errors import UnknownJointError
-from manip_dynamics.errors import UnsupportedJointError
+from manip_dynamics.core.errors import InvalidParameterError
+from manip_dynamics.core.errors import ModelLoadError
+from manip_dynamics.core.errors import UnknownJointError
+from manip_dynamics.core.errors import UnsupportedJointError
 
 MOVABLE_URDF_TYPES = ('revolute', 'continuous', 'prismatic')
 

@@ -33,8 +33,8 @@ from checks import rotation_log
 from checks import welded_urdf
 from manip_dynamics import DynamicsModel
 from manip_dynamics import Friction
-from manip_dynamics.robot_model import urdf_from_file
-from manip_dynamics.robot_model import urdf_path_from_robot_name
+from manip_dynamics.core.robot_model import urdf_from_file
+from manip_dynamics.core.robot_model import urdf_path_from_robot_name
 from ros_harness import joint_state
 from ros_harness import matrix
 from ros_harness import Session

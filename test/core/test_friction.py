@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Tests of manip_dynamics.friction: F_v qd + F_s sign(qd), exact or tanh-smoothed.
+"""Tests of manip_dynamics.core.friction: F_v qd + F_s sign(qd), exact or tanh-smoothed.
 
 The expected torques are written out per joint from the definition, with
 sign(0) = 0 for the exact sign, and the friction term is checked inside
@@ -30,8 +30,8 @@ import pytest
 from checks import assert_allclose
 from manip_dynamics import DynamicsModel
 from manip_dynamics import Friction
-from manip_dynamics.errors import DimensionError
-from manip_dynamics.errors import InvalidParameterError
+from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.errors import InvalidParameterError
 
 NAMES = ('j1', 'j2', 'j3')
 

@@ -47,9 +47,9 @@ from trajectory_msgs.msg import JointTrajectoryPoint
 from manip_dynamics import DynamicsModel
 from manip_dynamics import DynamicsTerms
 from manip_dynamics import Friction
-from manip_dynamics.dynamics_node import DynamicsNode
-from manip_dynamics.dynamics_node import OUTPUT_TOPICS
-from manip_dynamics.errors import NonFiniteError
+from manip_dynamics.core.errors import NonFiniteError
+from manip_dynamics.node.dynamics_node import DynamicsNode
+from manip_dynamics.node.dynamics_node import OUTPUT_TOPICS
 
 NAMESPACES = itertools.count()
 PANDA = [f'panda_joint{i}' for i in range(1, 8)]

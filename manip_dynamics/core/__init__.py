@@ -1,0 +1,30 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The maths of manip_dynamics, free of ROS: it imports only numpy and Pinocchio.
+
+* :mod:`~manip_dynamics.core.robot_model`: URDF / example-robot-data loading, joint
+  selection (the reduced model), the default arm chain.
+* :mod:`~manip_dynamics.core.model`: :class:`DynamicsModel`, one loaded robot with its
+  chosen joints, gravity, armature and payload.
+* :mod:`~manip_dynamics.core.terms`: the terms of the seed's equation of motion for one
+  state, only those asked for.
+* :mod:`~manip_dynamics.core.friction`, :mod:`~manip_dynamics.core.wrench`,
+  :mod:`~manip_dynamics.core.payload`: friction, the external-wrench convention, a payload.
+* :mod:`~manip_dynamics.core.estimation`: forward dynamics, task-space inertia and the
+  external-torque / wrench estimates.
+* :mod:`~manip_dynamics.core.acceleration`: joint accelerations from stamped velocities.
+* :mod:`~manip_dynamics.core.checks`: the identities checked on /diagnostics.
+* :mod:`~manip_dynamics.core.errors`: the one exception family.
+"""

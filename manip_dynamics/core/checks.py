@@ -1,0 +1,43 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Identities the controllers rely on, checked at one state (the node's /diagnostics).
+
+B(q) is positive definite, and Bdot - 2C is skew-symmetric, with Bdot from a
+central difference of B along qd (the seed's property, independent of how
+Pinocchio builds C).
+"""
+
+import numpy as np
+
+
+def model_checks(model, q, qd, eps=1e-6):
+    """Check B(q) > 0 and Bdot - 2C skew at (q, qd).
+
+    Returns:
+        dict with ``b_min_eigenvalue`` [kg·m^2], ``b_positive_definite`` (bool) and
+        ``skew_residual``: max |N + N^T| of N = Bdot - 2C, relative to 1 + max |C|.
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    B = model.inertia(q)
+    eigenvalues = np.linalg.eigvalsh(B)
+    C = model.coriolis_matrix(q, qd)
+    Bdot = (model.inertia(q + eps * qd) - model.inertia(q - eps * qd)) / (2.0 * eps)
+    N = Bdot - 2.0 * C
+    return {
+        'b_min_eigenvalue': float(eigenvalues[0]),
+        'b_positive_definite': bool(eigenvalues[0] > 0.0),
+        'skew_residual': float(np.abs(N + N.T).max() / (1.0 + np.abs(C).max())),
+    }
