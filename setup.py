@@ -25,6 +25,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
+    # The parameter schema is read at run time (manip_dynamics/node/schema.py).
+    package_data={'manip_dynamics.node': ['dynamics_node_parameters.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

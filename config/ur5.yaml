@@ -1,7 +1,8 @@
 # dynamics_node parameters for the Universal Robots UR5 (example-robot-data 'ur5').
 # Start with: ros2 run manip_dynamics dynamics_node --ros-args --params-file <this file>
-# Under a namespace, key the file by the full node name (e.g. /right/dynamics_node:) or /**/dynamics_node:.
-dynamics_node:
+# Keyed /**/dynamics_node so it applies in any namespace (-r __ns:=/right, a launch namespace).
+# Every parameter is listed with its unit in brackets (README "Parameters" is the reference).
+/**/dynamics_node:
   ros__parameters:
     # --- model source (read-only; first non-empty wins) ---
     robot_description: ''              # URDF text
@@ -11,13 +12,13 @@ dynamics_node:
     # --- coordinates and frames (read-only) ---
     joints: [shoulder_pan_joint, shoulder_lift_joint, elbow_joint, wrist_1_joint, wrist_2_joint, wrist_3_joint]
     end_effector_frame: tool0          # h_e acts at this frame's origin (the flange)
-    armature: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # reflected rotor inertia per joint [kg·m^2]
+    armature: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # reflected rotor inertia per joint [kg·m²]
     command_joints: [shoulder_pan_joint, shoulder_lift_joint, elbow_joint, wrist_1_joint, wrist_2_joint, wrist_3_joint]
     # --- runtime-changeable (ros2 param set) ---
-    gravity: [0.0, 0.0, -9.81]         # g0 in the base frame (URDF root link 'world') [m/s^2]
+    gravity: [0.0, 0.0, -9.81]         # g0 in the base frame (URDF root link 'world') [m/s²]
     friction:
-      viscous: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # F_v per joint, >= 0 [N·m·s/rad]
-      coulomb: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # F_s per joint, >= 0 [N·m]
+      viscous: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # F_v per joint, >= 0 [N·m·s/rad (N·s/m)]
+      coulomb: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # F_s per joint, >= 0 [N·m (N)]
       sign_epsilon: 0.0                # sign(qd) -> tanh(qd/eps); 0 = exact sign [rad/s]
     wrench_timeout: 0.5                # a wrench older than this is dropped; 0 = never [s]
     acceleration_source: zero          # zero | topic (~/reference_acceleration) | differentiate
@@ -26,8 +27,8 @@ dynamics_node:
     joint_state_timeout: 0.5           # no joint_states for longer: warning + stale diagnostic [s]
     diagnostics_period: 1.0            # period of /diagnostics (read-only) [s]
     payload:                           # a body held by the end effector (runtime)
-      mass: 0.0                        # [kg]; 0 = none
+      mass: 0.0                        # 0 = none [kg]
       com: [0.0, 0.0, 0.0]             # CoM in the end-effector frame [m]
-      inertia: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # ixx ixy ixz iyy iyz izz about the CoM [kg·m^2]
+      inertia: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # ixx ixy ixz iyy iyz izz about the CoM [kg·m²]
     publish_jacobian: true             # ~/jacobian, 6 x n in base axes (read-only)
     publish_task_space_inertia: true   # ~/task_space_inertia when J has full row rank (read-only)

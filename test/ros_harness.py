@@ -45,9 +45,12 @@ from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from manip_dynamics.node.dynamics_node import OUTPUT_TOPICS
+from manip_dynamics.node.outputs import OUTPUTS
 
 PROBE_COUNT = itertools.count()
+#: The seed's outputs (every sample, no parameter switches them off), with their types.
+OUTPUT_TOPICS = tuple((o.topic, o.msg_type) for o in OUTPUTS
+                      if not o.needs_efforts and o.enabled_by is None)
 NODE = '/dynamics_node'
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

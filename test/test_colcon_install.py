@@ -35,7 +35,6 @@ import sys
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
-import yaml
 
 from checks import assert_allclose
 from manip_dynamics import DynamicsModel
@@ -178,13 +177,9 @@ def test_ros2_run_path_serves_torques(built, tmp_path):
     assert os.access(executable, os.X_OK)
 
     ns = f'colcon_{os.getpid()}'
-    with open(os.path.join(prefix, 'share', PACKAGE, 'config', 'panda.yaml'),
-              encoding='utf-8') as stream:
-        config = yaml.safe_load(stream)
-    params = tmp_path / 'panda.yaml'
-    with open(params, 'w', encoding='utf-8') as stream:
-        yaml.safe_dump({f'/{ns}/dynamics_node': config['dynamics_node']}, stream)
-    node = InstalledNode([executable, '--ros-args', '--params-file', str(params), '-r',
+    # The installed config as is: keyed /**/dynamics_node, it applies in a namespace too.
+    params = os.path.join(prefix, 'share', PACKAGE, 'config', 'panda.yaml')
+    node = InstalledNode([executable, '--ros-args', '--params-file', params, '-r',
                           f'__ns:=/{ns}'], env, tmp_path)
 
     probe = Probe()

@@ -13,28 +13,40 @@
 # limitations under the License.
 
 
-"""The README's topic and parameter tables match the node, so they cannot drift.
+"""The README, the configs and the node agree with the one source of each fact.
 
-Every topic the node publishes or subscribes and every parameter it declares
-appears in the README's tables, and vice versa, with the same type and the
-same access (read-only or runtime).
+Every topic the node publishes or subscribes appears in the README's topic table with
+its type and direction, and vice versa. The parameter schema
+(manip_dynamics/node/dynamics_node_parameters.yaml) is the source of the parameters: the
+README's table is generated from it, the node declares exactly its parameters with their
+descriptors and defaults, and config/*.yaml set every one of them, field by field.
 """
 
+import difflib
 import os
 import re
 
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
+import yaml
 
+from manip_dynamics import DynamicsModel
+from manip_dynamics.node import validators
 from manip_dynamics.node.dynamics_node import DynamicsNode
+from manip_dynamics.node.parameters import PARAMETER_TYPES
+from manip_dynamics.node.schema import generate_parameter_library
+from manip_dynamics.node.schema import README_BEGIN
+from manip_dynamics.node.schema import README_END
+from manip_dynamics.node.schema import readme_table
+from manip_dynamics.node.schema import Schema
+from manip_dynamics.node.validators import resolve_default
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NODE_INTERNAL_TOPICS = {'/rosout', '/parameter_events'}
 ABSOLUTE_TOPICS = {'/diagnostics'}
 ROS_OWN_PARAMETERS = {'use_sim_time', 'start_type_description_service'}
-TYPE_NAMES = {'STRING': 'string', 'BOOL': 'bool', 'DOUBLE': 'double',
-              'STRING_ARRAY': 'string[]', 'DOUBLE_ARRAY': 'double[]'}
+SCHEMA = Schema()
 
 
 def readme_section(title):
@@ -108,28 +120,49 @@ def test_topic_table_matches_node(nodes):
         assert documented[name] == value, f'{name}: README {documented[name]}, node {value}'
 
 
-def test_parameter_table_matches_node(nodes):
-    """Every declared parameter is in the README with its type and access, and only those."""
-    documented = {}
-    for row in table_rows(readme_section('Parameters')):
-        name = row[0].strip('`')
-        documented[re.sub(r'<\w+>', '*', name)] = (row[1], row[-1])
+def test_parameter_table_is_generated_from_the_schema():
+    """The README table is exactly what the schema renders: names, types, defaults, units,
+    ranges, access and descriptions cannot drift (regenerate with `make docs`)."""
+    section = readme_section('Parameters')
+    table = readme_table(SCHEMA)
+    assert table in section, (
+        'README parameter table differs from the schema; run `make docs`:\n'
+        + '\n'.join(difflib.unified_diff(
+            section[section.find(README_BEGIN):section.find(README_END) + len(README_END)]
+            .splitlines(), table.splitlines(), 'README', 'schema', lineterm='')))
+    names = {row[0].strip('`') for row in table_rows(section)}
+    assert names == {spec.name for spec in SCHEMA.specs}
+
+
+def test_node_declares_exactly_the_schema(nodes):
+    """Every declared parameter is in the schema with its type, access, description (with
+    the unit), range and default, and every schema parameter is declared."""
     node = nodes[0]
-    actual = {}
+    model = DynamicsModel.from_robot_name('panda')
+    declared = set()
     for name in node._parameters:
         if name in ROS_OWN_PARAMETERS:
             continue
+        spec = SCHEMA.spec(name)
+        assert spec is not None, f'{name}: declared but not in the schema'
+        declared.add(spec.name)
         descriptor = node.describe_parameter(name)
-        ptype = TYPE_NAMES[Parameter.Type(descriptor.type).name]
-        key = re.sub(r'^locked_joint_positions\..*', 'locked_joint_positions.*', name)
-        actual[key] = (ptype, 'read-only' if descriptor.read_only else 'runtime')
-    assert set(documented) == set(actual), (
-        f'README only: {sorted(set(documented) - set(actual))}; '
-        f'node only: {sorted(set(actual) - set(documented))}')
-    for name, (ptype, access) in actual.items():
-        doc_type, doc_access = documented[name]
-        assert re.sub(r'\[\w+\]', '[]', doc_type) == ptype, f'{name}: {doc_type} vs {ptype}'
-        assert doc_access == access, f'{name}: README says {doc_access}, node is {access}'
+        assert Parameter.Type(descriptor.type) == PARAMETER_TYPES[spec.type], name
+        assert descriptor.read_only == spec.read_only, name
+        unit = f' [{spec.unit}]' if spec.unit else ''
+        assert descriptor.description == spec.description + unit, name
+        bounds = spec.validator('bounds<>')
+        if bounds and spec.type == 'double':
+            (fp_range,) = descriptor.floating_point_range
+            assert (fp_range.from_value, fp_range.to_value) == tuple(bounds), name
+        else:
+            assert not descriptor.floating_point_range, name
+        if not spec.is_pattern:
+            value = node.get_parameter(name).value
+            expected = resolve_default(spec, model)
+            assert (list(value) if spec.is_array else value) == \
+                (list(expected) if spec.is_array else expected), name
+    assert declared == {spec.name for spec in SCHEMA.specs}
 
 
 def test_every_parameter_has_a_description(nodes):
@@ -140,19 +173,83 @@ def test_every_parameter_has_a_description(nodes):
             assert node.describe_parameter(name).description, name
 
 
-def test_configs_mirror_every_parameter():
-    """config/*.yaml set every parameter of the README table (a commented template)."""
-    import yaml
+def config_entries(path):
+    """Return {dotted name: (value, comment)} of a --params-file, comments included."""
+    with open(path, encoding='utf-8') as stream:
+        text = stream.read()
+    (key, section), = yaml.safe_load(text).items()
+    assert key == '/**/dynamics_node', f'{path}: keyed {key!r}: it would not apply in a namespace'
+    comments = {}
+    stack = []
+    for line in text.splitlines():
+        match = re.match(r'^( *)([A-Za-z_][\w]*):\s*([^#]*?)\s*(?:#\s*(.*))?$', line)
+        if not match:
+            continue
+        indent = len(match.group(1))
+        while stack and stack[-1][0] >= indent:
+            stack.pop()
+        stack.append((indent, match.group(2)))
+        comments['.'.join(k for _, k in stack if k != 'ros__parameters')] = match.group(4) or ''
+    flat = {}
 
-    names = {row[0].strip('`') for row in table_rows(readme_section('Parameters'))}
-    for config in ('panda.yaml', 'ur5.yaml'):
-        with open(os.path.join(REPO, 'config', config), encoding='utf-8') as stream:
-            params = yaml.safe_load(stream)['dynamics_node']['ros__parameters']
-        flat = set()
-        for key, value in params.items():
-            if isinstance(value, dict):
-                flat |= {f'{key}.{sub}' for sub in value}
+    def walk(tree, prefix):
+        for k, v in tree.items():
+            if isinstance(v, dict):
+                walk(v, f'{prefix}{k}.')
             else:
-                flat.add(key)
-        wanted = {n for n in names if '<' not in n}
-        assert wanted <= flat, f'{config} lacks {sorted(wanted - flat)}'
+                flat[f'{prefix}{k}'] = v
+    walk(section['ros__parameters'], '')
+    return {n: (v, comments.get(n, '')) for n, v in flat.items()}
+
+
+@pytest.mark.parametrize('config', ['panda.yaml', 'ur5.yaml'])
+def test_configs_match_the_schema_field_by_field(config):
+    """config/*.yaml set every parameter (and only those) with a valid value, the unit the
+    schema gives in brackets, and the schema's default wherever the model does not decide."""
+    entries = config_entries(os.path.join(REPO, 'config', config))
+    names = {SCHEMA.spec(n).name if SCHEMA.spec(n) else n for n in entries}
+    wanted = {spec.name for spec in SCHEMA.specs if not spec.is_pattern}
+    assert wanted <= names, f'{config} lacks {sorted(wanted - names)}'
+    unknown = sorted(n for n in entries if SCHEMA.spec(n) is None)
+    assert not unknown, f'{config}: not parameters of the schema: {unknown}'
+    model = DynamicsModel.from_robot_name(entries['robot_model'][0],
+                                          joints=entries['joints'][0])
+    values = {n: v for n, (v, _) in entries.items()}
+    context = validators.Context(model.joint_names, values)
+    for name, (value, comment) in entries.items():
+        spec = SCHEMA.spec(name)
+        SCHEMA.check(name, value, context)
+        if spec.unit:
+            assert comment.endswith(f'[{spec.unit}]'), f'{config}: {name}: unit [{spec.unit}]'
+        if not spec.is_pattern and name != 'robot_model' and \
+                not validators.is_model_derived(spec):
+            assert spec.typed(value) == spec.default, \
+                f'{config}: {name} = {value!r}, the schema default is {spec.default!r}'
+
+
+def test_schema_is_valid_generate_parameter_library_input():
+    """The schema's library form uses only the library's keys, types and validator syntax."""
+    exported = generate_parameter_library(SCHEMA)
+    assert list(exported) == ['dynamics_node']
+    gpl_validators = {'bounds<>', 'lt<>', 'gt<>', 'lt_eq<>', 'gt_eq<>', 'one_of<>',
+                      'fixed_size<>', 'size_gt<>', 'size_lt<>', 'not_empty<>', 'unique<>',
+                      'subset_of<>', 'element_bounds<>', 'lower_element_bounds<>',
+                      'upper_element_bounds<>'}
+
+    def leaves(tree, prefix=''):
+        for key, value in tree.items():
+            if 'type' in value and isinstance(value['type'], str):
+                yield prefix + key, value
+            else:
+                yield from leaves(value, f'{prefix}{key}.')
+    found = dict(leaves(exported['dynamics_node']))
+    assert set(found) == {s.name for s in SCHEMA.specs if not s.is_pattern}
+    for name, entry in found.items():
+        assert set(entry) <= {'type', 'default_value', 'description', 'read_only',
+                              'validation'}, name
+        for validator in entry.get('validation', {}):
+            assert validator in gpl_validators or validator.startswith('manip_dynamics::'), \
+                (name, validator)
+        spec = SCHEMA.spec(name)
+        if spec.unit:
+            assert entry['description'].endswith(f'[{spec.unit}]'), name

@@ -12,87 +12,62 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-
-"""The seed's equation of motion for one state, computed with Pinocchio.
+"""One loaded manipulator: :class:`DynamicsModel`, and the seed's terms for a state.
 
     tau = B(q) qdd + C(q, qd) qd + F_v qd + F_s sign(qd) + g(q) + J(q)^T h_e
 
-:class:`DynamicsModel` owns one reduced Pinocchio model and one Data object;
-:meth:`DynamicsModel.compute` returns every term for a state as one
-:class:`DynamicsTerms`. Vectors and matrices are in the order of the model's
-``joint_names`` (the caller's choice, not the URDF's), one scalar per joint:
-a continuous joint's position is its angle [rad], converted internally to
-Pinocchio's (cos, sin) pair.
+:class:`DynamicsModel` owns one reduced Pinocchio model and one Data object (a
+workspace sized once for that model); :meth:`DynamicsModel.compute` returns every term
+for a state as one :class:`~manip_dynamics.core.terms.DynamicsTerms`, and
+:meth:`DynamicsModel.compute_into` writes the terms a
+:class:`~manip_dynamics.core.terms.TermPlan` asks for into arrays the caller owns (the
+node's hot path). Vectors and matrices are in the order of the model's ``joint_names``
+(the caller's choice, not the URDF's), one scalar per joint: a continuous joint's
+position is its angle [rad] (see :mod:`manip_dynamics.core.coordinates`).
 
-C(q, qd) is Pinocchio's Coriolis matrix, built from the Christoffel symbols
-of the first kind, so that Bdot - 2 C is skew-symmetric. A model is not
-thread-safe: it reuses one Data object, so use one model per thread.
-
-:meth:`DynamicsModel.compute_into` is the allocation-light form for a loop
-(the node's hot path): it writes every term into arrays the caller owns,
-e.g. views of preallocated message fields. :meth:`DynamicsModel.compute` is
-the same arithmetic into fresh arrays, so both give identical results.
+A model is not thread-safe: it reuses one Data object, so use one model per thread.
 """
-
-import math
 
 import numpy as np
 import pinocchio as pin
 
+from manip_dynamics.core import estimation
 from manip_dynamics.core import robot_model
+from manip_dynamics.core import terms as terms_module
+from manip_dynamics.core.coordinates import JointCoordinates
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import InvalidParameterError
 from manip_dynamics.core.errors import NonFiniteError
 from manip_dynamics.core.errors import UnknownFrameError
 from manip_dynamics.core.friction import as_coefficients
-from manip_dynamics.core.friction import Friction
 from manip_dynamics.core.payload import merged_inertia
 from manip_dynamics.core.payload import payload_inertia
-from manip_dynamics.core.wrench import as_wrench
-from manip_dynamics.core.wrench import rotate_to_base
+from manip_dynamics.core.terms import DynamicsTerms
+from manip_dynamics.core.terms import FULL_PLAN
+from manip_dynamics.core.terms import TermPlan
+from manip_dynamics.core.wrench import LWA
+
+__all__ = ['DEFAULT_GRAVITY', 'DynamicsModel', 'DynamicsTerms', 'TermPlan', 'as_gravity']
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
-LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-class DynamicsTerms:
-    """Every term of the equation of motion at one state, in joint order.
+def as_gravity(g0, what='gravity'):
+    """Check a gravity vector g0 [m/s^2] in base axes and return it as a float array.
 
-    Attributes:
-        q: Joint positions [rad or m].
-        qd: Joint velocities [rad/s or m/s].
-        qdd: Joint accelerations used for tau [rad/s^2 or m/s^2].
-        B: Inertia matrix B(q), n x n, symmetric positive definite [kg·m^2].
-        C: Coriolis matrix C(q, qd), n x n (Christoffel symbols) [kg·m^2/s].
-        g: Gravity torques g(q) [N·m].
-        coriolis: C(q, qd) qd [N·m].
-        friction: F_v qd + F_s sign(qd) [N·m].
-        external: J(q)^T h_e [N·m].
-        tau: The total torque of the seed's equation of motion [N·m].
-        kinetic: Kinetic energy T = 1/2 qd^T B qd [J].
-        potential: Potential energy U = -sum_i m_i g0^T p_li [J].
-        h_e: The applied wrench in base axes [N, N·m] (zeros if none).
-        J: End-effector geometric Jacobian in base axes (6 x n, linear rows
-            first) when a wrench was applied, else None.
+    Raises:
+        DimensionError: not 3 values.
+        NonFiniteError: a NaN or Inf entry.
     """
-
-    __slots__ = ('q', 'qd', 'qdd', 'B', 'C', 'g', 'coriolis', 'friction', 'external',
-                 'tau', 'kinetic', 'potential', 'h_e', 'J')
-
-    def __init__(self, **terms):
-        for name in self.__slots__:
-            setattr(self, name, terms.get(name))
-
-    @classmethod
-    def empty(cls, n):
-        """Return terms with zeroed arrays sized for n joints, to fill with compute_into."""
-        return cls(q=np.zeros(n), qd=np.zeros(n), qdd=np.zeros(n), B=np.zeros((n, n)),
-                   C=np.zeros((n, n)), g=np.zeros(n), coriolis=np.zeros(n),
-                   friction=np.zeros(n), external=np.zeros(n), tau=np.zeros(n),
-                   kinetic=0.0, potential=0.0, h_e=np.zeros(6), J=None)
-
-    def __repr__(self):
-        return f'DynamicsTerms(n={len(self.q)}, tau={np.array2string(self.tau, precision=4)})'
+    try:
+        g0 = np.array(g0, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as err:
+        raise InvalidParameterError(what, g0, 'must be 3 numbers [m/s^2]') from err
+    if g0.size != 3:
+        raise DimensionError(what, g0.size, 3)
+    if not np.isfinite(g0).all():
+        raise NonFiniteError(what, int(np.flatnonzero(~np.isfinite(g0))[0]))
+    return g0
 
 
 class DynamicsModel:
@@ -127,22 +102,7 @@ class DynamicsModel:
         self._base_aligned = frozenset(
             i for i, f in enumerate(self._model.frames)
             if f.parentJoint == 0 and np.allclose(f.placement.rotation, np.eye(3)))
-
-        cmap = robot_model.coordinate_map(self._model, joints)
-        self._perm = cmap['v_index']
-        self._identity = bool(np.array_equal(self._perm, np.arange(self._n)))
-        self._cmap = cmap
-        self._simple_q = self._identity and self._model.nq == self._n
-        self._q_pin = robot_model.pin.neutral(self._model)
-        self._zeros = np.zeros(self._n)
-        self._zeros.flags.writeable = False
-        self._shape = (self._n,)
-        # One dot product with ones tells "all finite" for the common case
-        # (a NaN or Inf, or an overflowing sum, sends it to the exact check).
-        self._ones = np.ones(self._n)
-        self._ones.flags.writeable = False
-        self._Bqd = np.empty(self._n)
-        self._ix = np.ix_(self._perm, self._perm)
+        self.coordinates = JointCoordinates(self._model, joints)
         self.gravity = gravity
         self.armature = np.zeros(self._n) if armature is None else armature
         ee = self._model.frames[self._ee_frame]
@@ -154,7 +114,7 @@ class DynamicsModel:
     # -- construction -----------------------------------------------------------------
 
     @classmethod
-    def from_urdf(cls, urdf, **options):
+    def from_urdf(cls, urdf, **options) -> 'DynamicsModel':
         """Build from URDF text (e.g. a robot_description string).
 
         Keyword Args:
@@ -168,12 +128,12 @@ class DynamicsModel:
         return cls(urdf, 'robot_description', **options)
 
     @classmethod
-    def from_urdf_file(cls, path, **options):
+    def from_urdf_file(cls, path, **options) -> 'DynamicsModel':
         """Build from a URDF file path; see :meth:`from_urdf` for options."""
         return cls(robot_model.urdf_from_file(path), f"urdf file '{path}'", **options)
 
     @classmethod
-    def from_robot_name(cls, name, **options):
+    def from_robot_name(cls, name, **options) -> 'DynamicsModel':
         """Build from an example-robot-data robot name (e.g. 'panda', 'ur5')."""
         path = robot_model.urdf_path_from_robot_name(name)
         return cls(robot_model.urdf_from_file(path), f"robot_model '{name}'", **options)
@@ -181,34 +141,49 @@ class DynamicsModel:
     # -- properties -------------------------------------------------------------------
 
     @property
-    def n(self):
+    def n(self) -> int:
         """Number of joints (generalized coordinates)."""
         return self._n
 
     @property
-    def joint_names(self):
+    def joint_names(self) -> tuple:
         """Joint names in the order of every vector and matrix row/column."""
         return self._joints
 
     @property
-    def base_frame(self):
+    def base_frame(self) -> str:
         """Name of the base frame Sigma_0 (the URDF root link)."""
         return self._base_frame
 
     @property
-    def end_effector_frame(self):
+    def end_effector_frame(self) -> str:
         """Name of the frame whose origin h_e acts at."""
         return self._ee_name
 
     @property
-    def frame_names(self):
+    def end_effector_frame_id(self) -> int:
+        """Pinocchio id of :attr:`end_effector_frame`."""
+        return self._ee_frame
+
+    @property
+    def base_aligned_frames(self) -> frozenset:
+        """Ids of the frames fixed to the base with the base's orientation."""
+        return self._base_aligned
+
+    @property
+    def frame_names(self) -> tuple:
         """Every frame name of the model (links, joints, fixed frames)."""
         return tuple(self._frames)
 
     @property
-    def pinocchio_model(self):
+    def pinocchio_model(self) -> pin.Model:
         """The reduced Pinocchio model (joints in tree order, not joint_names order)."""
         return self._model
+
+    @property
+    def pinocchio_data(self) -> pin.Data:
+        """The Data workspace of :attr:`pinocchio_model` that every computation reuses."""
+        return self._data
 
     @property
     def position_limits(self):
@@ -225,34 +200,35 @@ class DynamicsModel:
         return lower, upper
 
     @property
-    def gravity(self):
+    def gravity(self) -> np.ndarray:
         """Gravity acceleration g0 in base axes [m/s^2] (a copy)."""
         return self._model.gravity.linear.copy()
 
     @gravity.setter
     def gravity(self, g0):
-        g0 = np.array(g0, dtype=float).reshape(-1)
-        if g0.size != 3:
-            raise DimensionError('gravity', g0.size, 3)
-        if not np.isfinite(g0).all():
-            raise NonFiniteError('gravity', int(np.flatnonzero(~np.isfinite(g0))[0]))
-        self._model.gravity = pin.Motion(g0, np.zeros(3))
+        self._model.gravity = pin.Motion(as_gravity(g0), np.zeros(3))
 
     @property
-    def armature(self):
+    def armature(self) -> np.ndarray:
         """Reflected motor inertia per joint [kg·m^2], added to B's diagonal (a copy)."""
-        return self._model.armature[self._perm].copy()
+        return self._model.armature[self.coordinates.perm].copy()
 
     @armature.setter
     def armature(self, values):
         values = as_coefficients('armature', values, self._n, self._joints)
         armature = self._model.armature.copy()
-        armature[self._perm] = values
+        armature[self.coordinates.perm] = values
         self._model.armature = armature
 
-    def frame_id(self, name, what='frame'):
+    def frame_id(self, name, what='frame') -> int:
         """Return the Pinocchio id of a frame name; raise UnknownFrameError if absent."""
         return self._resolve_frame(name, what)
+
+    def wrench_frame_id(self, frame=None) -> int:
+        """Return the id of the frame a wrench's axes are given in (None: the base)."""
+        if frame is None:
+            return self._frames[self._base_frame]
+        return self._resolve_frame(frame, 'wrench frame')
 
     def _resolve_frame(self, name, what):
         if isinstance(name, (int, np.integer)) and 0 <= name < len(self._model.frames):
@@ -262,52 +238,15 @@ class DynamicsModel:
             raise UnknownFrameError(name, self._frames, what)
         return fid
 
-    # -- state conversion -------------------------------------------------------------
-
-    def _vector(self, x, what):
-        if x is None:
-            return self._zeros
-        x = np.asarray(x, dtype=float)
-        if x.shape != self._shape:
-            raise DimensionError(f'{what} ({", ".join(self._joints)})',
-                                 x.size if x.ndim == 1 else x.shape, self._n)
-        if not math.isfinite(x.dot(self._ones)) and not np.isfinite(x).all():
-            raise NonFiniteError(what, int(np.flatnonzero(~np.isfinite(x))[0]), self._joints)
-        return x
-
-    def configuration(self, q):
+    def configuration(self, q) -> np.ndarray:
         """Return Pinocchio's configuration vector (size nq) for joint positions q."""
-        q = self._vector(q, 'q')
-        return self._config(q).copy()
-
-    def _config(self, q):
-        if self._simple_q:
-            return q
-        c = self._cmap
-        qp = self._q_pin
-        qp[c['q_scalar']] = q[c['q_scalar_src']]
-        if c['q_angle_src'].size:
-            angle = q[c['q_angle_src']]
-            qp[c['q_cos']] = np.cos(angle)
-            qp[c['q_sin']] = np.sin(angle)
-        return qp
-
-    def _to_model(self, x):
-        if self._identity:
-            return x
-        out = np.empty(self._n)
-        out[self._perm] = x
-        return out
-
-    def _vec_out(self, x):
-        return x if self._identity else x[self._perm]
-
-    def _mat_out(self, X):
-        return X if self._identity else X[np.ix_(self._perm, self._perm)]
+        coords = self.coordinates
+        return coords.config(coords.vector(q, 'q')).copy()
 
     # -- terms ------------------------------------------------------------------------
 
-    def compute(self, q, qd=None, qdd=None, h_e=None, wrench_frame=None, friction=None):
+    def compute(self, q, qd=None, qdd=None, h_e=None, wrench_frame=None,
+                friction=None) -> DynamicsTerms:
         """Compute every term of the equation of motion at (q, qd, qdd, h_e).
 
         Args:
@@ -318,7 +257,7 @@ class DynamicsModel:
                 the end-effector frame's origin [N, N·m] (default none).
             wrench_frame: Frame (name or id) whose axes h_e is expressed in
                 (default: the base frame).
-            friction: A :class:`Friction` (default: none).
+            friction: A :class:`~manip_dynamics.core.friction.Friction` (default: none).
 
         Returns:
             DynamicsTerms: fresh arrays, safe to keep.
@@ -330,127 +269,44 @@ class DynamicsModel:
                                  friction)
 
     def compute_into(self, out, q, qd=None, qdd=None, h_e=None, wrench_frame=None,
-                     friction=None):
-        """Compute every term like :meth:`compute`, writing into ``out``'s arrays.
+                     friction=None, plan=FULL_PLAN) -> DynamicsTerms:
+        """Compute the terms of ``plan`` (default all) like :meth:`compute`, into ``out``.
 
-        Every array of ``out`` (from :meth:`DynamicsTerms.empty`, or views of
-        the caller's own float64 buffers of the same shapes, C-contiguous) is
-        overwritten in place, and ``kinetic``, ``potential`` and ``J`` are set;
-        no array of ``out`` is replaced. The inputs are checked first: if this
-        raises, ``out`` is unchanged. Costs no Python loop over joints.
-
-        Args:
-            out: The :class:`DynamicsTerms` to fill.
-            q, qd, qdd, h_e, wrench_frame, friction: As for :meth:`compute`.
-
-        Returns:
-            ``out``.
-
-        Raises:
-            DynamicsError: wrong length, NaN/Inf, unknown frame, bad friction size.
+        See :func:`manip_dynamics.core.terms.compute_into`: ``out``'s arrays (from
+        :meth:`DynamicsTerms.empty`, or views of the caller's own C-contiguous float64
+        buffers of the same shapes) are overwritten in place, never replaced; terms not
+        in the plan keep their values. With the full plan the result equals
+        :meth:`compute` bit for bit. Costs no Python loop over joints.
         """
-        q = self._vector(q, 'q')
-        qd_given = qd is not None
-        qd = self._vector(qd, 'qd')
-        qdd_given = qdd is not None
-        qdd = self._vector(qdd, 'qdd')
-        if friction is not None and friction.n != self._n:
-            raise DimensionError('friction', friction.n, self._n)
-        h = None
-        if h_e is not None:
-            h = as_wrench(h_e)
-            fid = self._base_frame_id if wrench_frame is None else \
-                self._resolve_frame(wrench_frame, 'wrench frame')
-        model, data = self._model, self._data
-        qp = self._config(q)
-        v = self._to_model(qd)
-        B = pin.crba(model, data, qp)
-        C = pin.computeCoriolisMatrix(model, data, qp, v)
-        g = pin.computeGeneralizedGravity(model, data, qp)
-        out.potential = float(pin.computePotentialEnergy(model, data, qp))
-        if h is None:
-            out.external.fill(0.0)
-            out.h_e.fill(0.0)
-            out.J = None
-        else:
-            pin.computeJointJacobians(model, data, qp)
-            J = pin.getFrameJacobian(model, data, self._ee_frame, LWA)
-            if fid not in self._base_aligned:
-                pin.updateFramePlacement(model, data, fid)
-                h = rotate_to_base(h, data.oMf[fid].rotation)
-            if not self._identity:
-                J = J[:, self._perm]
-            np.matmul(J.T, h, out=out.external)
-            out.h_e[:] = h
-            out.J = J
-        if self._identity:
-            out.B[:] = B
-            out.C[:] = C
-            out.g[:] = g
-        else:
-            ix = self._ix
-            out.B[:] = B[ix]
-            out.C[:] = C[ix]
-            out.g[:] = g[self._perm]
-        B, C, g = out.B, out.C, out.g
-        if q is not out.q:
-            out.q[:] = q
-        if qd is not out.qd:
-            out.qd[:] = qd
-        if qdd is not out.qdd:
-            out.qdd[:] = qdd
-        tau = out.tau
-        C.dot(qd, out=out.coriolis)
-        if friction is not None:
-            friction.torques(qd, out=out.friction)
-        else:
-            out.friction.fill(0.0)
-        # tau = B qdd + C qd + g + friction + J^T h_e, summed in this order; a term
-        # that is zero by construction (no qdd, friction or wrench) is not added, which
-        # changes no value.
-        if qdd_given:
-            B.dot(qdd, out=tau)
-            tau += out.coriolis
-            tau += g
-        else:
-            np.add(out.coriolis, g, out=tau)
-        if friction is not None and friction.active:
-            tau += out.friction
-        if h is not None:
-            tau += out.external
-        if qd_given:
-            Bqd = B.dot(qd, out=self._Bqd)
-            out.kinetic = 0.5 * float(qd.dot(Bqd))
-        else:
-            out.kinetic = 0.0
-        return out
+        return terms_module.compute_into(self, out, q, qd, qdd, h_e, wrench_frame, friction,
+                                         plan)
 
-    @property
-    def _base_frame_id(self):
-        return self._frames[self._base_frame]
-
-    def inertia(self, q):
+    def inertia(self, q) -> np.ndarray:
         """Return B(q) [kg·m^2] in joint order."""
-        qp = self._config(self._vector(q, 'q'))
-        return self._mat_out(pin.crba(self._model, self._data, qp))
+        coords = self.coordinates
+        qp = coords.config(coords.vector(q, 'q'))
+        return coords.mat_out(pin.crba(self._model, self._data, qp))
 
-    def coriolis_matrix(self, q, qd):
+    def coriolis_matrix(self, q, qd) -> np.ndarray:
         """Return C(q, qd) (Christoffel symbols of the first kind) in joint order."""
-        qp = self._config(self._vector(q, 'q'))
-        v = self._to_model(self._vector(qd, 'qd'))
-        return self._mat_out(pin.computeCoriolisMatrix(self._model, self._data, qp, v))
+        coords = self.coordinates
+        qp = coords.config(coords.vector(q, 'q'))
+        v = coords.to_model(coords.vector(qd, 'qd'))
+        return coords.mat_out(pin.computeCoriolisMatrix(self._model, self._data, qp, v))
 
-    def gravity_torques(self, q):
+    def gravity_torques(self, q) -> np.ndarray:
         """Return g(q) [N·m] in joint order."""
-        qp = self._config(self._vector(q, 'q'))
-        return self._vec_out(pin.computeGeneralizedGravity(self._model, self._data, qp))
+        coords = self.coordinates
+        qp = coords.config(coords.vector(q, 'q'))
+        return coords.vec_out(pin.computeGeneralizedGravity(self._model, self._data, qp))
 
-    def potential_energy(self, q):
+    def potential_energy(self, q) -> float:
         """Return U(q) = -sum_i m_i g0^T p_li [J]."""
-        qp = self._config(self._vector(q, 'q'))
+        coords = self.coordinates
+        qp = coords.config(coords.vector(q, 'q'))
         return float(pin.computePotentialEnergy(self._model, self._data, qp))
 
-    def jacobian(self, q, frame=None):
+    def jacobian(self, q, frame=None) -> np.ndarray:
         """Return the geometric Jacobian [J_P; J_O] of a frame in base axes (6 x n).
 
         Args:
@@ -458,19 +314,21 @@ class DynamicsModel:
             frame: Frame name or id (default: the end-effector frame).
         """
         fid = self._ee_frame if frame is None else self._resolve_frame(frame, 'frame')
-        qp = self._config(self._vector(q, 'q'))
+        coords = self.coordinates
+        qp = coords.config(coords.vector(q, 'q'))
         J = pin.computeFrameJacobian(self._model, self._data, qp, fid, LWA)
-        return J if self._identity else J[:, self._perm]
+        return coords.cols_out(J)
 
     def frame_placement(self, q, frame):
         """Return (R, p): orientation and origin of a frame in the base frame at q."""
         fid = self._resolve_frame(frame, 'frame')
-        qp = self._config(self._vector(q, 'q'))
+        coords = self.coordinates
+        qp = coords.config(coords.vector(q, 'q'))
         pin.framesForwardKinematics(self._model, self._data, qp)
         placement = self._data.oMf[fid]
         return placement.rotation.copy(), placement.translation.copy()
 
-    # -- beyond the seed: payload, forward dynamics, task space -------------------------
+    # -- payload, forward dynamics, task space ------------------------------------------
 
     @property
     def payload(self):
@@ -493,81 +351,11 @@ class DynamicsModel:
         self._payload = (float(mass), tuple(float(c) for c in com),
                          tuple(float(i) for i in inertia))
 
-    def forward_dynamics(self, q, qd, tau, h_e=None, wrench_frame=None, friction=None):
-        """Return qdd = B^-1 (tau - C qd - F_v qd - F_s sign(qd) - g - J^T h_e), by ABA.
-
-        Pinocchio's articulated-body algorithm gives the joint accelerations the
-        torques ``tau`` [N·m] produce at (q, qd) without forming or inverting B.
-
-        Args:
-            q, qd: Joint positions and velocities.
-            tau: Joint torques applied by the actuators [N·m] (e.g. measured efforts).
-            h_e, wrench_frame, friction: As for :meth:`compute`.
-        """
-        q = self._vector(q, 'q')
-        qd = self._vector(qd, 'qd')
-        net = np.array(self._vector(tau, 'tau'), dtype=float)
-        if friction is not None:
-            net -= friction.torques(qd)
-        if h_e is not None:
-            h = as_wrench(h_e)
-            fid = self._base_frame_id if wrench_frame is None else \
-                self._resolve_frame(wrench_frame, 'wrench frame')
-            qp = self._config(q)
-            pin.computeJointJacobians(self._model, self._data, qp)
-            J = pin.getFrameJacobian(self._model, self._data, self._ee_frame, LWA)
-            if fid not in self._base_aligned:
-                pin.updateFramePlacement(self._model, self._data, fid)
-                h = rotate_to_base(h, self._data.oMf[fid].rotation)
-            net -= self._vec_out(J.T @ h)
-        qp = self._config(q)
-        qdd = pin.aba(self._model, self._data, qp, self._to_model(qd), self._to_model(net))
-        return self._vec_out(np.asarray(qdd)).copy()
+    def forward_dynamics(self, q, qd, tau, h_e=None, wrench_frame=None,
+                         friction=None) -> np.ndarray:
+        """Return qdd by ABA; see :func:`manip_dynamics.core.estimation.forward_dynamics`."""
+        return estimation.forward_dynamics(self, q, qd, tau, h_e, wrench_frame, friction)
 
     def task_space_inertia(self, q, B=None, J=None, rcond=1e-6):
-        """Return the operational-space inertia Lambda = (J B^-1 J^T)^-1, or None.
-
-        Args:
-            q: Joint positions.
-            B: B(q) if already computed (joint order).
-            J: The end-effector Jacobian in base axes if already computed.
-            rcond: J must have 6 singular values above rcond times the largest;
-                otherwise (fewer than 6 joints, or a singularity) None is returned.
-
-        Returns:
-            6 x 6 symmetric matrix [kg, kg·m, kg·m^2] in base axes (linear first), or None.
-        """
-        if J is None:
-            J = self.jacobian(q)
-        if B is None:
-            B = self.inertia(q)
-        if J.shape[1] < 6:
-            return None
-        sigma = np.linalg.svd(J, compute_uv=False)
-        if sigma[-1] <= rcond * sigma[0]:
-            return None
-        X = np.linalg.solve(B, J.T)
-        Lambda = np.linalg.inv(J @ X)
-        return 0.5 * (Lambda + Lambda.T)
-
-    def estimate_external(self, q, qd, qdd, tau_measured, friction=None):
-        """Estimate the external joint torques and the end-effector wrench.
-
-        tau_ext = tau_measured - (B qdd + C qd + F_v qd + F_s sign(qd) + g), and
-        h_e = (J^T)^+ tau_ext: the wrench the end effector exerts on the
-        environment at its origin, in base axes (the sign convention of h_e).
-
-        Returns:
-            (tau_ext [N·m], h_e [N, N·m] or None when J^T has no full column rank).
-        """
-        terms = self.compute(q, qd, qdd, friction=friction)
-        tau_ext = self._vector(tau_measured, 'tau_measured') - terms.tau
-        J = self.jacobian(q)
-        if np.linalg.matrix_rank(J.T) < min(6, self._n):
-            return tau_ext, None
-        h, *_ = np.linalg.lstsq(J.T, tau_ext, rcond=None)
-        return tau_ext, h
-
-    def default_friction(self):
-        """Return friction-free coefficients sized for this model."""
-        return Friction.zero(self._n)
+        """Return Lambda; see :func:`manip_dynamics.core.estimation.task_space_inertia`."""
+        return estimation.task_space_inertia(self, q, B, J, rcond)

@@ -27,10 +27,12 @@ application: only the axes change.
 """
 
 import numpy as np
+import pinocchio as pin
 
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import NonFiniteError
 
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 WRENCH_LABELS = ('force.x', 'force.y', 'force.z', 'torque.x', 'torque.y', 'torque.z')
 
 
@@ -64,3 +66,41 @@ def rotate_to_base(h, R):
     out[:3] = R @ h[:3]
     out[3:] = R @ h[3:]
     return out
+
+
+def end_effector_jacobian(model, qp):
+    """Return the end-effector Jacobian [J_P; J_O] in base axes, columns in joint order.
+
+    This is the one place the wrench's Jacobian is built. It also leaves the joint
+    placements of Pinocchio's data current for :func:`to_base_axes` at the same state.
+
+    Args:
+        model: The :class:`~manip_dynamics.core.model.DynamicsModel`.
+        qp: Pinocchio's configuration vector (``model.coordinates.config(q)``).
+
+    Returns:
+        A 6 x n array (a fresh one).
+    """
+    pm, data = model.pinocchio_model, model.pinocchio_data
+    pin.computeJointJacobians(pm, data, qp)
+    J = pin.getFrameJacobian(pm, data, model.end_effector_frame_id, LWA)
+    return model.coordinates.cols_out(J)
+
+
+def to_base_axes(model, h, fid):
+    """Express a wrench given in frame ``fid``'s axes in base axes, at the current state.
+
+    Call after :func:`end_effector_jacobian` at the same state (it computes the joint
+    placements this reads). Frames fixed to the base with the base's orientation need
+    no rotation and cost nothing.
+
+    Args:
+        model: The :class:`~manip_dynamics.core.model.DynamicsModel`.
+        h: Wrench [f; mu] in frame ``fid``'s axes.
+        fid: Pinocchio frame id (``model.wrench_frame_id(frame)``).
+    """
+    if fid in model.base_aligned_frames:
+        return h
+    pm, data = model.pinocchio_model, model.pinocchio_data
+    pin.updateFramePlacement(pm, data, fid)
+    return rotate_to_base(h, data.oMf[fid].rotation)

@@ -54,7 +54,7 @@ from sensor_msgs.msg import JointState
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.model import DynamicsModel
-from manip_dynamics.demo.spinning import run_node
+from manip_dynamics.node.runtime import run_node
 from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
 from manip_dynamics.tools.trajectory import SinusoidTrajectory
 from manip_dynamics.tools.trajectory import wrench_is_on

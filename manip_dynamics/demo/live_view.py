@@ -47,7 +47,7 @@ from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from manip_dynamics.demo.spinning import run_node
+from manip_dynamics.node.runtime import run_node
 
 NODE_NAME = 'dynamics_live_view'
 #: JointState topics of the node, with the column each one fills.

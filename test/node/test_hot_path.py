@@ -49,7 +49,7 @@ from manip_dynamics import DynamicsTerms
 from manip_dynamics import Friction
 from manip_dynamics.core.errors import NonFiniteError
 from manip_dynamics.node.dynamics_node import DynamicsNode
-from manip_dynamics.node.dynamics_node import OUTPUT_TOPICS
+from ros_harness import OUTPUT_TOPICS
 
 NAMESPACES = itertools.count()
 PANDA = [f'panda_joint{i}' for i in range(1, 8)]
@@ -82,8 +82,9 @@ class Harness:
         self.node = DynamicsNode(context=context, parameter_overrides=overrides,
                                  namespace=f'/hot_path_{next(NAMESPACES)}')
         self.published = []
-        self.subscribed = {topic: subscribed for topic, _ in OUTPUT_TOPICS}
-        for topic, publisher in self.node._publishers_by_topic.items():
+        self.subscribed = {topic: False for topic in self.node.outputs.publishers}
+        self.subscribed.update({topic: subscribed for topic, _ in OUTPUT_TOPICS})
+        for topic, publisher in self.node.outputs.publishers.items():
             publisher.publish = lambda msg, t=topic: self.published.append((t, msg))
             publisher.get_subscription_count = lambda t=topic: int(self.subscribed[t])
         self.friction = Friction([0.3] * n, [0.5] * n)
@@ -91,7 +92,7 @@ class Harness:
     def sample(self, msg, refresh=False):
         """Run the callback on ``msg``; return {topic: message} of what it published."""
         if refresh:
-            self.node._previous_sample = -math.inf  # as after a pause: counts re-read
+            self.node.outputs.refresh()  # as after a pause: subscriber counts re-read
         self.published.clear()
         self.node._on_joint_state(msg)
         return dict(self.published)
@@ -275,7 +276,7 @@ def test_rejected_sample_publishes_nothing_and_keeps_last_state(context):
         q, qd = np.full(7, 0.2), np.full(7, 0.1)
         harness.sample(state(PANDA, q, qd))
         assert harness.sample(state(PANDA, np.full(7, 0.3), np.full(7, 1e308))) == {}
-        last_q, last_qd = harness.node._last_state
+        last_q, last_qd = harness.node.server.last_state
         np.testing.assert_array_equal(last_q, q)
         np.testing.assert_array_equal(last_qd, qd)
         out = harness.sample(state(PANDA, q, qd, (5, 5)))

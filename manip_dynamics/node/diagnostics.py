@@ -1,0 +1,158 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""What dynamics_node tells about its health: throttled warnings, staleness, /diagnostics.
+
+* :class:`ThrottledLog`: at most one line per kind of fault every :data:`THROTTLE_S`.
+* :class:`Staleness`: joint_states stopping for longer than ``joint_state_timeout``.
+* :func:`report`: the DiagnosticArray of ``/diagnostics``: the input status (rate,
+  compute time, accepted and rejected counts by reason, ages, stale) and the model
+  status (B positive definite, Bdot - 2C skew-symmetric at the latest state).
+"""
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import KeyValue
+import numpy as np
+
+from manip_dynamics.core.checks import model_checks
+
+THROTTLE_S = 2.0
+#: Largest relative |N + N^T| of N = Bdot - 2C (finite-difference Bdot) deemed skew.
+SKEW_TOLERANCE = 1e-5
+
+
+class ThrottledLog:
+    """The node's logger, throttled per kind of fault.
+
+    rclpy's own ``throttle_duration_sec`` inspects the caller's frame on every call
+    (~0.5 ms measured here), which would make each rejected message cost more than a
+    computed one; this check costs a dictionary look-up.
+
+    Args:
+        logger: The rclpy logger.
+    """
+
+    def __init__(self, logger):
+        self.logger = logger
+        self._after = {}
+
+    def allow(self, key):
+        """Say whether kind ``key`` may log now (at most once per THROTTLE_S)."""
+        now = time.monotonic()
+        if now < self._after.get(key, 0.0):
+            return False
+        self._after[key] = now + THROTTLE_S
+        return True
+
+    def warning(self, key, text):
+        """Log a warning of kind ``key`` unless one was logged within THROTTLE_S."""
+        if self.allow(key):
+            self.logger.warning(text)
+
+    def error(self, key, text):
+        """Log an error of kind ``key`` unless one was logged within THROTTLE_S."""
+        if self.allow(key):
+            self.logger.error(text)
+
+
+class Staleness:
+    """Notices when joint_states stop for longer than ``joint_state_timeout``.
+
+    Args:
+        logger: The rclpy logger.
+
+    Attributes:
+        stale: True from the check that found the input stale until the next sample.
+    """
+
+    def __init__(self, logger):
+        self.logger = logger
+        self.stale = False
+
+    def check(self, stats, served, now):
+        """Mark the input stale (warning, filter restart) once its last sample is too old."""
+        last = stats.last_sample
+        if last is None or self.stale or served is None:
+            return
+        age = now - last
+        timeout = served.params.joint_state_timeout
+        if age > timeout:
+            self.stale = True
+            served.differentiator.reset()
+            self.logger.warning(
+                f'no joint_states for {age:.2f} s (joint_state_timeout {timeout} s): nothing '
+                'is published until a new sample arrives')
+
+    def resumed(self):
+        """Note that a sample arrived while the input was stale."""
+        self.stale = False
+        self.logger.info('joint_states resumed')
+
+
+def _text(value):
+    if value is None:
+        return ''
+    return f'{value:.6g}' if isinstance(value, float) else str(value)
+
+
+def report(name, now, stats, served, last_state, stale, wrench, reference):
+    """Return the /diagnostics statuses of the node (without the header stamp).
+
+    Args:
+        name: The node's fully qualified name.
+        now: Monotonic time [s].
+        stats: The :class:`~manip_dynamics.node.health.SampleStats` (its window restarts).
+        served: The served model, or None while waiting for robot_description.
+        last_state: (q, qd) of the last accepted sample, or None.
+        stale: Whether joint_states are stale.
+        wrench, reference: The input latches, for their counts and the wrench's age.
+    """
+    figures = stats.report(now)
+    inputs = DiagnosticStatus(name=f'{name}: joint_states', hardware_id=name)
+    age = figures['last_sample_age_s']
+    if served is None:
+        inputs.level, inputs.message = DiagnosticStatus.WARN, 'waiting for robot_description'
+    elif age is None:
+        inputs.level, inputs.message = DiagnosticStatus.WARN, 'no joint_states received yet'
+    elif stale:
+        inputs.level = DiagnosticStatus.WARN
+        inputs.message = f'stale: no joint_states for {age:.2f} s'
+    else:
+        inputs.level, inputs.message = DiagnosticStatus.OK, 'serving'
+    figures['wrench_age_s'] = None if wrench.received_at is None else now - wrench.received_at
+    for latch in (wrench, reference):
+        figures[f'rejected_{latch.topic}'] = latch.rejected
+    inputs.values = [KeyValue(key=k, value=_text(v)) for k, v in figures.items()]
+    statuses = [inputs]
+    if served is not None:
+        model = served.model
+        status = DiagnosticStatus(name=f'{name}: model', hardware_id=model.source)
+        status.level, status.message = DiagnosticStatus.OK, 'no state yet'
+        values = {'source': model.source, 'joints': model.n, 'base_frame': model.base_frame,
+                  'end_effector_frame': model.end_effector_frame}
+        if last_state is not None:
+            q, qd = last_state
+            checks = model_checks(model, q, np.zeros(model.n) if qd is None else qd)
+            values.update(checks)
+            healthy = checks['b_positive_definite'] and \
+                checks['skew_residual'] < SKEW_TOLERANCE
+            status.level = DiagnosticStatus.OK if healthy else DiagnosticStatus.ERROR
+            status.message = ('B(q) positive definite, Bdot - 2C skew-symmetric' if healthy
+                              else 'model check failed at the latest state')
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        statuses.append(status)
+    return DiagnosticArray(status=statuses)

@@ -1,0 +1,222 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+# The parameters of dynamics_node: the single source of truth.
+#
+# Format: ros2_control's generate_parameter_library (type, default_value, description,
+# read_only, validation with its built-in validators and "manip_dynamics::<name>" custom
+# ones), plus one key of ours, `unit`. manip_dynamics/node/schema.py reads this file to
+# declare every parameter, coerce YAML integers of double parameters, split read-only
+# from runtime parameters, run the validators and build the typed snapshot the node
+# reads; the README's parameter table is generated from it and config/*.yaml are checked
+# against it. `schema.py --generate-parameter-library` prints the file in the library's
+# own syntax (unit folded into the description), so a switch to the generator is
+# mechanical.
+#
+# Custom validators (manip_dynamics/node/validators.py): per_joint (one value per joint
+# in `joints` order), finite, urdf_joints / subset_of_joints / model_frame (checked
+# against the loaded model), physical_payload (mass, CoM and inertia judged together).
+# A segment written <joint> is any joint name (generate_parameter_library has no such
+# wildcard: these parameters are declared from the names the user gives).
+#
+# To add a parameter: add it here (and to the README table with `make docs`, and to
+# config/*.yaml); the node reads it as params.<name>.
+
+dynamics_node:
+  # --- model source (read-only; the first non-empty one wins) ---
+  robot_description:
+    type: string
+    default_value: ''
+    read_only: true
+    description: 'URDF text of the robot (the first model source; empty: use urdf_path)'
+  urdf_path:
+    type: string
+    default_value: ''
+    read_only: true
+    description: 'Path of a URDF file (the second model source; empty: the topic or
+      robot_model)'
+  use_robot_description_topic:
+    type: bool
+    default_value: false
+    read_only: true
+    description: Wait for the robot_description topic (std_msgs/String, transient local)
+      when robot_description and urdf_path are empty
+  robot_model:
+    type: string
+    default_value: panda
+    read_only: true
+    description: example-robot-data robot name (last model source), e.g. panda, ur5
+
+  # --- coordinates and frames (read-only) ---
+  joints:
+    type: string_array
+    default_value: []
+    read_only: true
+    description: 'Joints used as generalized coordinates, in the order of every output
+      (empty: the arm chain of the URDF)'
+    validation:
+      unique<>: []
+      "manip_dynamics::urdf_joints": []
+  locked_joint_positions:
+    <joint>:
+      type: double
+      read_only: true
+      unit: rad or m
+      description: 'Position at which a joint that is not in joints is locked (default:
+        its neutral position)'
+      validation:
+        "manip_dynamics::finite": []
+        "manip_dynamics::locked_joint": []
+  end_effector_frame:
+    type: string
+    default_value: ''
+    read_only: true
+    description: 'Frame at whose origin h_e acts (empty: the tip link of the arm chain)'
+    validation:
+      "manip_dynamics::model_frame": []
+  armature:
+    type: double_array
+    default_value: []
+    read_only: true
+    unit: kg·m²
+    description: Reflected motor/rotor inertia per joint, added to the diagonal of B
+    validation:
+      "manip_dynamics::per_joint": []
+      lower_element_bounds<>: [0.0]
+  command_joints:
+    type: string_array
+    default_value: []
+    read_only: true
+    description: 'Joint order of ~/effort_command (empty: joints)'
+    validation:
+      unique<>: []
+      "manip_dynamics::subset_of_joints": []
+
+  # --- runtime (ros2 param set) ---
+  gravity:
+    type: double_array
+    default_value: [0.0, 0.0, -9.81]
+    unit: m/s²
+    description: Gravity acceleration g0 in the base frame
+    validation:
+      fixed_size<>: [3]
+      "manip_dynamics::finite": []
+  friction:
+    viscous:
+      type: double_array
+      default_value: []
+      unit: N·m·s/rad (N·s/m)
+      description: Viscous friction F_v per joint
+      validation:
+        "manip_dynamics::per_joint": []
+        lower_element_bounds<>: [0.0]
+    coulomb:
+      type: double_array
+      default_value: []
+      unit: N·m (N)
+      description: Coulomb friction F_s per joint
+      validation:
+        "manip_dynamics::per_joint": []
+        lower_element_bounds<>: [0.0]
+    sign_epsilon:
+      type: double
+      default_value: 0.0
+      unit: rad/s
+      description: 'Coulomb sign smoothing velocity: sign(qd) becomes tanh(qd/eps); 0 = the
+        exact sign'
+      validation:
+        bounds<>: [0.0, 1000.0]
+  wrench_timeout:
+    type: double
+    default_value: 0.5
+    unit: s
+    description: A wrench received longer ago than this is no longer applied; 0 = it never
+      expires
+    validation:
+      bounds<>: [0.0, 3600.0]
+  acceleration_source:
+    type: string
+    default_value: zero
+    description: 'Where qdd comes from: zero, topic (~/reference_acceleration) or
+      differentiate (low-pass filtered d(qd)/dt)'
+    validation:
+      one_of<>: [[zero, topic, differentiate]]
+  acceleration_filter_cutoff:
+    type: double
+    default_value: 50.0
+    unit: Hz
+    description: Low-pass cutoff of the differentiated acceleration
+    validation:
+      bounds<>: [0.001, 100000.0]
+  command_excludes_gravity:
+    type: bool
+    default_value: false
+    description: Leave g out of ~/effort_command, for robots that compensate gravity
+      themselves (Franka, UR)
+  joint_state_timeout:
+    type: double
+    default_value: 0.5
+    unit: s
+    description: 'joint_states older than this are stale: a warning and a diagnostic,
+      nothing published from old data'
+    validation:
+      bounds<>: [0.001, 3600.0]
+  diagnostics_period:
+    type: double
+    default_value: 1.0
+    read_only: true
+    unit: s
+    description: Period of the /diagnostics report
+    validation:
+      bounds<>: [0.01, 3600.0]
+  payload:
+    mass:
+      type: double
+      default_value: 0.0
+      unit: kg
+      description: Mass of a payload held by the end effector; 0 = none
+      validation:
+        bounds<>: [0.0, 10000.0]
+        "manip_dynamics::physical_payload": []
+    com:
+      type: double_array
+      default_value: [0.0, 0.0, 0.0]
+      unit: m
+      description: Payload centre of mass in the end-effector frame
+      validation:
+        fixed_size<>: [3]
+        "manip_dynamics::finite": []
+        "manip_dynamics::physical_payload": []
+    inertia:
+      type: double_array
+      default_value: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+      unit: kg·m²
+      description: 'Payload inertia about its CoM in end-effector axes: ixx, ixy, ixz, iyy,
+        iyz, izz'
+      validation:
+        fixed_size<>: [6]
+        "manip_dynamics::finite": []
+        "manip_dynamics::physical_payload": []
+
+  # --- optional outputs (read-only) ---
+  publish_jacobian:
+    type: bool
+    default_value: true
+    read_only: true
+    description: Publish ~/jacobian (6 x n, base axes)
+  publish_task_space_inertia:
+    type: bool
+    default_value: true
+    read_only: true
+    description: Publish ~/task_space_inertia (J B^-1 J^T)^-1 when J has full row rank

@@ -1,0 +1,233 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""dynamics_node's parameters in rclpy, all from the schema (manip_dynamics.node.schema).
+
+:class:`ParameterManager` declares every parameter with its descriptor (description
+with the unit, read-only flag, floating-point range from ``bounds<>``, the allowed
+values as additional constraints), coerces YAML integers of double parameters to doubles
+(at start-up and at runtime), validates start-up values together once the model is known,
+and validates each runtime request as a whole. Each accepted change hands the node one
+new frozen, typed snapshot. The three parameter callbacks have one job each: pre-set
+coerces, on-set validates, post-set publishes the snapshot.
+
+:class:`AtomicParameterService` makes a set_parameters request all or nothing.
+"""
+
+from rcl_interfaces.msg import FloatingPointRange
+from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.exceptions import ParameterNotDeclaredException
+from rclpy.parameter import Parameter
+from rclpy.parameter_service import ParameterService
+
+from manip_dynamics.core.errors import ConfigurationError
+from manip_dynamics.node import validators
+from manip_dynamics.node.schema import allowed_text
+from manip_dynamics.node.schema import Schema
+
+#: rclpy's parameter type of each schema type.
+PARAMETER_TYPES = {
+    'string': Parameter.Type.STRING, 'bool': Parameter.Type.BOOL,
+    'double': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER,
+    'string_array': Parameter.Type.STRING_ARRAY, 'double_array': Parameter.Type.DOUBLE_ARRAY,
+    'bool_array': Parameter.Type.BOOL_ARRAY, 'int_array': Parameter.Type.INTEGER_ARRAY}
+
+
+def coerced(spec, param):
+    """Return ``param`` with a YAML integer (array) turned into the double (array) it means."""
+    if spec is None or not spec.is_double:
+        return param
+    if spec.type == 'double' and param.type_ == Parameter.Type.INTEGER:
+        return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
+    if spec.type == 'double_array' and param.type_ == Parameter.Type.INTEGER_ARRAY:
+        return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY,
+                         [float(v) for v in param.value])
+    return param
+
+
+def descriptor(spec):
+    """Return the ParameterDescriptor of a schema spec."""
+    unit = f' [{spec.unit}]' if spec.unit else ''
+    result = ParameterDescriptor(description=spec.description + unit,
+                                 read_only=spec.read_only,
+                                 additional_constraints=allowed_text(spec))
+    bounds = spec.validator('bounds<>')
+    if bounds and spec.type == 'double':
+        result.floating_point_range = [FloatingPointRange(
+            from_value=float(bounds[0]), to_value=float(bounds[1]), step=0.0)]
+    return result
+
+
+class ParameterManager:
+    """Declares dynamics_node's parameters and hands the node a snapshot per change.
+
+    Args:
+        node: The rclpy node.
+        on_change: Called as ``on_change(snapshot, names)`` after every accepted runtime
+            change, between two callbacks of the node.
+        schema: The :class:`~manip_dynamics.node.schema.Schema` (default: the package's).
+    """
+
+    def __init__(self, node, on_change, schema=None):
+        self.schema = schema or Schema()
+        self._node = node
+        self._on_change = on_change
+        self._values = {}
+        self._joints = None
+        self._declaring = True
+        self.snapshot = None
+        overrides = node._parameter_overrides  # rclpy's start-up values, before declaration
+        for name, param in list(overrides.items()):
+            overrides[name] = coerced(self.schema.spec(name), param)
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._publish)
+
+    # -- start-up -------------------------------------------------------------------------
+
+    def override(self, name):
+        """Return the start-up value of a parameter (params file or -p), or None.
+
+        Raises:
+            ConfigurationError: the value has the wrong type.
+        """
+        param = self._node._parameter_overrides.get(name)
+        if param is None:
+            return None
+        expected = PARAMETER_TYPES[self.schema.spec(name).type]
+        if param.type_ != expected:
+            raise ConfigurationError(
+                f"parameter '{name}': expected type {expected.name}, got {param.type_.name} "
+                f'({param.value!r})')
+        return param.value
+
+    def overrides_matching(self, prefix):
+        """Return {name: value} of the start-up values whose name starts with ``prefix``."""
+        return {name: self.override(name) for name in self._node._parameter_overrides
+                if name.startswith(prefix)}
+
+    def check_start_up(self, model):
+        """Validate every start-up value of the schema's parameters together.
+
+        Args:
+            model: The loaded model (None while waiting for the robot_description topic).
+
+        Raises:
+            ConfigurationError: naming the first invalid parameter.
+        """
+        self._joints = tuple(model.joint_names) if model is not None else None
+        given = {}
+        for name in self._node._parameter_overrides:
+            if self.schema.spec(name) is not None:
+                given[name] = self.override(name)
+        candidate = {spec.name: self._default(spec, model) for spec in self.schema.specs
+                     if not spec.is_pattern}
+        candidate.update(given)
+        context = validators.Context(self._joints, candidate)
+        for name, value in given.items():
+            self.schema.check(name, value, context)
+
+    def declare(self, names, model):
+        """Declare parameters (schema names; a pattern declares its start-up names).
+
+        Model-derived defaults (an empty default the schema resolves from the model)
+        take the model's value; without a model they are declared without a value.
+        """
+        for name in names:
+            spec = self.schema.spec(name)
+            if spec.is_pattern:
+                for given in self.overrides_matching(spec.prefix):
+                    self._declare(given, PARAMETER_TYPES[spec.type], spec)
+                continue
+            default = self._default(spec, model)
+            if default is None:
+                default = PARAMETER_TYPES[spec.type]
+            elif spec.is_array:
+                default = list(default)
+            self._declare(name, default, spec)
+
+    def finish(self):
+        """End the start-up: build the first snapshot; runtime requests are validated."""
+        self._declaring = False
+        self.snapshot = self.schema.snapshot(self._values)
+        return self.snapshot
+
+    def model_loaded(self, model):
+        """Make a newly loaded model (robot_description topic) the validation context."""
+        self._joints = tuple(model.joint_names)
+
+    def _default(self, spec, model):
+        if model is not None:
+            return validators.resolve_default(spec, model)
+        if validators.is_model_derived(spec):
+            return None  # the model decides; no value until it is loaded
+        return spec.default
+
+    def _declare(self, name, default, spec):
+        value = self._node.declare_parameter(name, default, descriptor(spec)).value
+        self._values[name] = value
+
+    # -- runtime --------------------------------------------------------------------------
+
+    def _validate(self, parameters):
+        result = SetParametersResult(successful=True)
+        if self._declaring:
+            return result  # start-up values were validated together by check_start_up
+        mine = [p for p in parameters if self.schema.spec(p.name) is not None]
+        if not mine:
+            return result
+        candidate = dict(self._values)
+        candidate.update((p.name, p.value) for p in mine)
+        context = validators.Context(self._joints, candidate)
+        try:
+            for p in mine:
+                self.schema.check(p.name, p.value, context)
+        except ConfigurationError as err:
+            result.successful = False
+            result.reason = str(err)
+        return result
+
+    def _publish(self, parameters):
+        changed = [p.name for p in parameters if self.schema.spec(p.name) is not None]
+        for p in parameters:
+            if p.name in changed:
+                self._values[p.name] = p.value
+        if self._declaring or not changed:
+            return
+        self.snapshot = self.schema.snapshot(self._values)
+        self._on_change(self.snapshot, changed)
+
+
+class AtomicParameterService(ParameterService):
+    """The standard parameter services, with set_parameters made all-or-nothing.
+
+    rclpy applies each parameter of a set_parameters request on its own, so a
+    request mixing a valid and an invalid value would half-apply. Here the
+    request is applied atomically: either every value is set, or none is and
+    every result carries the reason.
+    """
+
+    def _set_parameters_callback(self, request, response):
+        node = self._get_node()
+        params = [Parameter.from_parameter_msg(p) for p in request.parameters]
+        try:
+            result = node.set_parameters_atomically(params)
+        except ParameterNotDeclaredException as err:
+            result = SetParametersResult(successful=False, reason=str(err))
+        for _ in params:
+            response.results.append(SetParametersResult(
+                successful=result.successful,
+                reason=result.reason if result.successful else
+                f'nothing in this request was applied: {result.reason}'))
+        return response

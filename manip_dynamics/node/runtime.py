@@ -1,0 +1,132 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The process around a node: init, spin, signals, clean shutdown and exit codes.
+
+Shared by dynamics_node and the demo tools. :func:`run_node` initialises rclpy, builds
+the node, spins it until SIGINT/SIGTERM and shuts down without a traceback: exit 0 on a
+signal, 1 on a configuration error (one ``configuration error:`` line). :func:`spin`
+drives rclpy's EventsExecutor, measured cheapest (BENCHMARKS.md).
+"""
+
+import os
+import signal
+
+import numpy as np
+import rclpy
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+
+from manip_dynamics.core.errors import DynamicsError
+
+#: Environment variable choosing the executor of :func:`spin`: 'events' (default) or
+#: 'single' (rclpy.spin).
+EXECUTOR_ENV = 'MANIP_DYNAMICS_EXECUTOR'
+#: What a bad configuration raises while the node is built.
+CONFIGURATION_ERRORS = (DynamicsError, ParameterException)
+
+
+def describe(err):
+    """Return one readable line for a start-up error."""
+    if isinstance(err, InvalidParameterValueException):
+        # rclpy formats 'Invalid parameter value (v) for parameter. Reason: r': keep r,
+        # which names the parameter and what it accepts.
+        text = err.args[0] if err.args else str(err)
+        return text.split('Reason: ', 1)[-1]
+    return str(err)
+
+
+def spin(node):
+    """Spin ``node`` until shutdown, with the executor measured fastest (BENCHMARKS.md).
+
+    rclpy's EventsExecutor (C++, an event queue) costs less than half the CPU per message
+    of SingleThreadedExecutor, which rebuilds its wait set in Python at every wake-up, at
+    a cost that grows with the node's ~50 entities (publishers, their QoS event handlers,
+    services, timers). In rclpy 7.1.6 its ``spin()`` busy-loops and runs no callback, so it
+    is driven by ``spin_once``. ``MANIP_DYNAMICS_EXECUTOR=single`` selects ``rclpy.spin``.
+    """
+    choice = os.environ.get(EXECUTOR_ENV, 'events')
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        choice = 'single'
+    if choice == 'single':
+        rclpy.spin(node)
+        return
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            # short: a signal does not wake the event queue, the loop must notice it
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.shutdown()
+
+
+def run_node(argv, make_node, run=rclpy.spin, name='node'):
+    """Init rclpy with ``argv``, build ``make_node()``, ``run(node)``, shut down.
+
+    rclpy's own SIGINT handler (installed by init) shuts the context down, which ends
+    the spin; it then chains to Python's handler, whose KeyboardInterrupt would land
+    inside whatever callback is running. A no-op Python handler leaves the stop to rclpy
+    alone. A signal may also shut the context down between two steps of the executor,
+    which then fails (e.g. 'the given context is not valid'): a requested stop too.
+
+    Args:
+        argv: Command-line arguments (with --ros-args).
+        make_node: Builds the node; a configuration error it raises ends the process.
+        run: Spins the node (default rclpy.spin; :func:`spin` for the EventsExecutor).
+        name: Logger name of the ``configuration error:`` line.
+
+    Returns:
+        0 after a signal, 1 after a configuration error.
+    """
+    signal.signal(signal.SIGINT, lambda signum, frame: None)
+    # Absurd inputs (1e308) overflow inside numpy; every result is checked for
+    # finiteness and such a sample is rejected, so numpy's own warning is noise.
+    np.seterr(over='ignore', invalid='ignore')
+    rclpy.init(args=argv)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        run(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except CONFIGURATION_ERRORS as err:
+        rclpy.logging.get_logger(name).fatal(f'configuration error: {describe(err)}')
+        code = 1
+    except Exception:  # noqa: B902 - decided by rclpy.ok() below
+        if rclpy.ok():
+            raise
+    finally:
+        # A second Ctrl-C must not interrupt the clean-up.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def main_of(run):
+    """Wrap a ``run() -> exit code`` so a late KeyboardInterrupt is still a clean stop.
+
+    rclpy's SIGINT handler chains to Python's, so a KeyboardInterrupt can land during
+    imports or clean-up after spin has already returned: still a clean stop.
+    """
+    try:
+        return run()
+    except KeyboardInterrupt:
+        return 0

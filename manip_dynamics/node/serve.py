@@ -1,0 +1,144 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The hot path: one joint_states sample in, the subscribed outputs out.
+
+:meth:`SampleServer.serve` gathers the model's joints from the message by name, takes
+qdd from the chosen source and h_e from the wrench latch, computes only the terms the
+subscribed outputs need (their :class:`~manip_dynamics.core.terms.TermPlan`) straight
+into the preallocated messages, checks the result is finite, fills and publishes each
+output in table order (``~/torques`` last). A bad sample is rejected whole: counted by
+reason, a throttled warning, nothing published. The work of a sample costs no Python
+loop over joints and allocates no message.
+"""
+
+import math
+import time
+
+import numpy as np
+
+from manip_dynamics.core.errors import DynamicsError
+from manip_dynamics.core.errors import SampleError
+from manip_dynamics.node.health import classify
+from manip_dynamics.node.outputs import Sample
+
+
+class SampleServer:
+    """Serves joint_states samples for the current :class:`ServedModel`.
+
+    Args:
+        outputs: The :class:`~manip_dynamics.node.outputs.OutputSet`.
+        wrench: The :class:`~manip_dynamics.node.inputs.WrenchLatch`.
+        reference: The :class:`~manip_dynamics.node.inputs.ReferenceLatch`.
+        stats: The :class:`~manip_dynamics.node.health.SampleStats`.
+        log: The node's :class:`~manip_dynamics.node.diagnostics.ThrottledLog`.
+
+    Attributes:
+        served: The :class:`~manip_dynamics.node.served_model.ServedModel` in use (None:
+            no model yet; samples are ignored). Replaced between two samples.
+        last_state: (q, qd) of the last accepted sample (its own arrays), or None.
+    """
+
+    __slots__ = ('served', 'last_state', 'outputs', 'wrench', 'reference', 'stats', 'log',
+                 '_sample')
+
+    def __init__(self, outputs, wrench, reference, stats, log):
+        self.served = None
+        self.last_state = None
+        self.outputs = outputs
+        self.wrench = wrench
+        self.reference = reference
+        self.stats = stats
+        self.log = log
+        self._sample = Sample()
+
+    def serve(self, msg):
+        """Serve one JointState; return True if it was accepted and published."""
+        served = self.served
+        if served is None:
+            return False
+        start = time.perf_counter()
+        params = served.params
+        try:
+            names = msg.name
+            count = len(names)
+            position = msg.position
+            if len(position) != count:
+                raise SampleError(f'position has {len(position)} entries for {count} names')
+            idx = served.joint_index.lookup(names)
+            q = np.frombuffer(position)[idx]
+            velocity = msg.velocity
+            if len(velocity) == 0:
+                qd = None
+            elif len(velocity) != count:
+                raise SampleError(f'velocity has {len(velocity)} entries for {count} names')
+            else:
+                qd = np.frombuffer(velocity)[idx]
+            source = params.acceleration_source
+            qdd = None if source == 'zero' else self._acceleration(msg, qd, served, source)
+            now = time.monotonic()
+            h_e, fid = self.wrench.current(served, now, params.wrench_timeout)
+            active = self.outputs.active(served, now)
+            terms = served.model.compute_into(served.terms, q, qd, qdd, h_e, fid,
+                                              served.friction, active.plan)
+            total = terms.kinetic + terms.potential if active.energy else 0.0
+            for values, ones in active.finite:
+                total += values.dot(ones)
+            if not math.isfinite(total):
+                raise SampleError('the result overflowed (non-finite); inputs too large',
+                                  'overflow')
+        except DynamicsError as err:
+            stats = self.stats
+            stats.reject(classify(err))
+            self.log.warning('joint_states', f'joint_states sample rejected '
+                             f'({stats.rejected_total} so far): {err}')
+            return False
+        tau_meas = self._efforts(msg.effort, idx, count) if active.wants_efforts else None
+        sample = self._sample
+        header = msg.header
+        sample.start(header, tau_meas, terms)
+        for topic, publish, message, fill, stamped, needs_efforts in active.entries:
+            if needs_efforts and tau_meas is None:
+                continue
+            if fill is not None:
+                outcome = fill(terms, sample)
+                if outcome is not True:
+                    self.log.warning(topic, outcome)
+                    continue
+            if stamped:
+                message.header = header
+            publish(message)
+        self.stats.accept(now, time.perf_counter() - start)
+        # q and qd are this sample's own arrays (gathered by index), not the reused
+        # message buffers, so a later rejected sample cannot alter them.
+        self.last_state = (q, qd)
+        return True
+
+    def _acceleration(self, msg, qd, served, source):
+        if source == 'topic':
+            return self.reference.current(served)
+        stamp = msg.header.stamp
+        t = stamp.sec + 1e-9 * stamp.nanosec
+        return served.differentiator.update(t, np.zeros(served.model.n) if qd is None else qd)
+
+    def _efforts(self, effort, idx, count):
+        """Return the sample's measured efforts in joint order, or None if it has none."""
+        if len(effort) != count:
+            return None  # no (or partial) efforts: nothing to estimate from
+        tau_meas = np.frombuffer(effort)[idx]
+        if not np.isfinite(tau_meas).all():
+            self.log.warning('effort', 'joint_states effort has NaN/Inf: no forward dynamics '
+                             'or external-torque estimate')
+            return None
+        return tau_meas

@@ -1,0 +1,163 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The model dynamics_node serves, with everything sized for it.
+
+:func:`load_from_parameters` chooses the model source from the parameters (the first
+non-empty of robot_description, urdf_path, the robot_description topic, robot_model) and
+loads it with the model parameters; :class:`ServedModel` holds one loaded
+:class:`~manip_dynamics.core.model.DynamicsModel` with everything that depends on it:
+the joint-name indices of the inputs, the command order, the acceleration filter, the
+wrench frame ids, the output messages and the terms bound to their buffers, and the
+runtime settings derived from the current parameter snapshot. A model swap (a new
+robot_description) builds a new ServedModel and replaces the old one between two samples.
+"""
+
+import numpy as np
+
+from manip_dynamics.core.acceleration import VelocityDifferentiator
+from manip_dynamics.core.errors import ConfigurationError
+from manip_dynamics.core.errors import DynamicsError
+from manip_dynamics.core.errors import UnknownJointError
+from manip_dynamics.core.friction import Friction
+from manip_dynamics.core.model import DynamicsModel
+from manip_dynamics.node import outputs
+from manip_dynamics.node.joint_index import NameIndex
+
+#: The parameters that choose the model source, in priority order.
+SOURCE_PARAMETERS = ('robot_description', 'urdf_path', 'use_robot_description_topic',
+                     'robot_model')
+#: The parameters that shape the model, by the DynamicsModel argument they feed.
+MODEL_PARAMETERS = {'joints': 'joints', 'locked_joint_positions': 'locked_joint_positions.',
+                    'end_effector_frame': 'end_effector_frame', 'armature': 'armature'}
+LOCKED_PREFIX = MODEL_PARAMETERS['locked_joint_positions']
+
+
+def model_options(parameters):
+    """Return the DynamicsModel keyword arguments from the model parameters' start-up values.
+
+    Args:
+        parameters: The :class:`~manip_dynamics.node.parameters.ParameterManager`.
+    """
+    locked = {name[len(LOCKED_PREFIX):]: value
+              for name, value in parameters.overrides_matching(LOCKED_PREFIX).items()}
+    joints = parameters.override('joints')
+    ee = parameters.override('end_effector_frame')
+    armature = parameters.override('armature')
+    return {'joints': joints or None, 'locked_joint_positions': locked,
+            'end_effector_frame': ee or None, 'armature': armature or None}
+
+
+def load(parameter, factory, source, options):
+    """Build a model; an error names ``parameter`` unless it names a model parameter."""
+    try:
+        return factory(source, **options)
+    except DynamicsError as err:
+        text = str(err)
+        if not text.startswith(tuple(MODEL_PARAMETERS)):
+            text = f'{parameter}: {text}'
+        raise ConfigurationError(text) from err
+
+
+def load_from_parameters(values, options):
+    """Load the model the source parameters name, or return None to wait for the topic.
+
+    Args:
+        values: {name: value} of :data:`SOURCE_PARAMETERS`.
+        options: :func:`model_options`.
+
+    Raises:
+        ConfigurationError: the source cannot be loaded or the options do not fit it.
+    """
+    if values['robot_description']:
+        return load('robot_description', DynamicsModel.from_urdf,
+                    values['robot_description'], options)
+    if values['urdf_path']:
+        return load('urdf_path', DynamicsModel.from_urdf_file, values['urdf_path'], options)
+    if values['use_robot_description_topic']:
+        return None
+    if not values['robot_model']:
+        raise ConfigurationError(
+            'robot_model: empty; set robot_description, urdf_path, '
+            'use_robot_description_topic or an example-robot-data name')
+    return load('robot_model', DynamicsModel.from_robot_name, values['robot_model'], options)
+
+
+class ServedModel:
+    """One loaded model with everything sized for it.
+
+    Args:
+        model: The :class:`~manip_dynamics.core.model.DynamicsModel`.
+        command_joints: Joint order of ~/effort_command (None: the model's joints).
+
+    Attributes:
+        model: The model.
+        joint_index: Gathers the model's joints from joint_states messages.
+        reference_index: The same for ~/reference_acceleration.
+        command_joints, command_index, command_identity: The ~/effort_command order.
+        differentiator: The filter of ``acceleration_source: differentiate``.
+        frame_ids: Cache of wrench frame names -> Pinocchio frame ids.
+        terms: DynamicsTerms whose arrays are the output messages' buffers.
+        messages: {topic: (message, fill)} (see :mod:`manip_dynamics.node.outputs`).
+        params: The parameter snapshot in use; friction: its Friction.
+
+    Raises:
+        ConfigurationError: a command joint is not one of the model's joints.
+    """
+
+    def __init__(self, model, command_joints=None):
+        self.model = model
+        joints = list(model.joint_names)
+        self.joint_index = NameIndex(joints, 'joint_states')
+        self.reference_index = NameIndex(joints, 'reference_acceleration')
+        command_joints = list(command_joints or joints)
+        for joint in command_joints:
+            if joint not in joints:
+                raise ConfigurationError(str(UnknownJointError(joint, joints,
+                                                               'command_joints')))
+        self.command_joints = command_joints
+        order = [joints.index(j) for j in command_joints]
+        self.command_index = np.asarray(order, dtype=np.intp)
+        self.command_identity = order == list(range(model.n))
+        self.differentiator = None
+        self.frame_ids = {}
+        self.params = None
+        self.friction = None
+        self.terms = None
+        self.messages = outputs.allocate(self)
+
+    def configure(self, params):
+        """Apply a parameter snapshot (gravity, payload, friction, filter), between samples.
+
+        Raises:
+            DynamicsError: a value the model refuses (the snapshot was validated, so this
+                means a bug, or a snapshot made for another model).
+        """
+        model = self.model
+        n = model.n
+        model.gravity = params.gravity
+        payload = params.payload
+        model.set_payload(payload.mass, payload.com, payload.inertia)
+        friction = params.friction
+        self.friction = Friction(friction.viscous or np.zeros(n),
+                                 friction.coulomb or np.zeros(n), friction.sign_epsilon,
+                                 names=model.joint_names)
+        cutoff = params.acceleration_filter_cutoff
+        if self.differentiator is None:
+            self.differentiator = VelocityDifferentiator(n, cutoff)
+        else:
+            self.differentiator.set_cutoff(cutoff)
+            if params.acceleration_source != self.params.acceleration_source:
+                self.differentiator.reset()
+        self.params = params
