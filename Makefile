@@ -7,6 +7,7 @@
 #   make test             the whole test suite
 #   make terms            print the dynamic terms of $(ROBOT) at a sample state
 #   make bench            benchmarks, ~6 min: writes BENCHMARKS.md (BENCH_ARGS=--quick: ~2 min)
+#   make docs             regenerate the README's parameter table from the parameter schema
 
 PYTHON ?= $(shell for p in python3.12 python3.11 python3; do \
             if $$p -c 'import sys; sys.exit(sys.version_info[:2] not in ((3, 11), (3, 12)))' >/dev/null 2>&1; then echo $$p; break; fi; done)
@@ -20,7 +21,7 @@ PYTEST_ARGS ?=
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export RCUTILS_COLORIZED_OUTPUT ?= 0
 
-.PHONY: venv run node plot test terms lint clean
+.PHONY: venv run node plot test terms lint docs clean
 
 venv: $(STAMP)
 
@@ -52,6 +53,9 @@ BENCH_ARGS ?=
 .PHONY: bench
 bench: $(STAMP)
 	BENCH_COMMAND='make bench$(if $(BENCH_ARGS), BENCH_ARGS="$(BENCH_ARGS)")' $(BIN)/python -m bench.run $(BENCH_ARGS)
+
+docs: $(STAMP)
+	$(BIN)/python -m manip_dynamics.node.parameter_docs --readme README.md
 
 lint: $(STAMP)
 	$(BIN)/python -m pytest test/test_flake8.py test/test_pep257.py test/test_copyright.py test/test_xmllint.py

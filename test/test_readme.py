@@ -34,11 +34,11 @@ import yaml
 from manip_dynamics import DynamicsModel
 from manip_dynamics.node import validators
 from manip_dynamics.node.dynamics_node import DynamicsNode
+from manip_dynamics.node.parameter_docs import generate_parameter_library
+from manip_dynamics.node.parameter_docs import README_BEGIN
+from manip_dynamics.node.parameter_docs import README_END
+from manip_dynamics.node.parameter_docs import readme_table
 from manip_dynamics.node.parameters import PARAMETER_TYPES
-from manip_dynamics.node.schema import generate_parameter_library
-from manip_dynamics.node.schema import README_BEGIN
-from manip_dynamics.node.schema import README_END
-from manip_dynamics.node.schema import readme_table
 from manip_dynamics.node.schema import Schema
 from manip_dynamics.node.validators import resolve_default
 

@@ -32,12 +32,14 @@ import numpy as np
 import pinocchio as pin
 
 from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.errors import InvalidParameterError
 from manip_dynamics.core.wrench import as_wrench
 from manip_dynamics.core.wrench import end_effector_jacobian
 from manip_dynamics.core.wrench import to_base_axes
 
 #: Every term :func:`compute_into` can compute (the attributes of DynamicsTerms
-#: besides the echoed state q, qd, qdd and the applied wrench h_e).
+#: besides the echoed state q, qd, qdd and the applied wrench h_e). J^T h_e
+#: ('external') is always computed: tau needs it, and it costs nothing without a wrench.
 TERM_NAMES = ('B', 'C', 'g', 'coriolis', 'friction', 'external', 'tau', 'kinetic',
               'potential', 'J')
 
@@ -103,8 +105,8 @@ class TermPlan:
         wanted = frozenset(wanted)
         unknown = wanted - set(TERM_NAMES)
         if unknown:
-            raise DimensionError(f'terms {sorted(unknown)} (known: {list(TERM_NAMES)})',
-                                 len(unknown), 0)
+            raise InvalidParameterError('plan', sorted(unknown),
+                                        f'terms must be among {list(TERM_NAMES)}')
         self.wanted = wanted
         self.tau = 'tau' in wanted
         self.kinetic = 'kinetic' in wanted

@@ -20,9 +20,9 @@
 # declare every parameter, coerce YAML integers of double parameters, split read-only
 # from runtime parameters, run the validators and build the typed snapshot the node
 # reads; the README's parameter table is generated from it and config/*.yaml are checked
-# against it. `schema.py --generate-parameter-library` prints the file in the library's
-# own syntax (unit folded into the description), so a switch to the generator is
-# mechanical.
+# against it. `python -m manip_dynamics.node.parameter_docs --generate-parameter-library`
+# prints the file in the library's own syntax (unit folded into the description), so a
+# switch to the generator is mechanical.
 #
 # Custom validators (manip_dynamics/node/validators.py): per_joint (one value per joint
 # in `joints` order), finite, urdf_joints / subset_of_joints / model_frame (checked

@@ -34,7 +34,7 @@ from rclpy.parameter_service import ParameterService
 
 from manip_dynamics.core.errors import ConfigurationError
 from manip_dynamics.node import validators
-from manip_dynamics.node.schema import allowed_text
+from manip_dynamics.node.parameter_docs import allowed_text
 from manip_dynamics.node.schema import Schema
 
 #: rclpy's parameter type of each schema type.

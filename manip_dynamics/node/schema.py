@@ -18,19 +18,13 @@ Free of ROS: :class:`Schema` turns the YAML table (generate_parameter_library's 
 plus a ``unit`` key) into one :class:`ParameterSpec` per parameter, runs the validators
 (the library's built-in ones here, ``manip_dynamics::*`` ones from
 :mod:`manip_dynamics.node.validators`), and builds the typed, frozen snapshot the node
-reads (:meth:`Schema.snapshot`). It also renders the README's parameter table and the
-file in the library's own syntax::
-
-    python -m manip_dynamics.node.schema --readme README.md    # rewrite the table
-    python -m manip_dynamics.node.schema --generate-parameter-library
+reads (:meth:`Schema.snapshot`). :mod:`manip_dynamics.node.parameter_docs` renders it
+for the README and in the library's own syntax.
 """
 
-import argparse
 import dataclasses
 from importlib import resources
 import math
-import re
-import sys
 import types
 
 import yaml
@@ -47,9 +41,6 @@ TYPES = {'string': str, 'bool': bool, 'double': float, 'int': int,
          'string_array': tuple, 'double_array': tuple, 'bool_array': tuple, 'int_array': tuple}
 #: Keys a parameter may have: the library's, plus our ``unit``.
 KEYS = {'type', 'default_value', 'description', 'read_only', 'validation', 'unit'}
-README_BEGIN = '<!-- parameter table: generated from manip_dynamics/node/' \
-    'dynamics_node_parameters.yaml by `make docs`; do not edit by hand -->'
-README_END = '<!-- end of the generated parameter table -->'
 
 
 @dataclasses.dataclass(frozen=True)
@@ -355,138 +346,3 @@ def _instantiate(cls, kwargs):
             value = _instantiate(field.type, value if isinstance(value, dict) else {})
         args[field.name] = value
     return cls(**args)
-
-
-# -- documentation ------------------------------------------------------------------------
-
-def _type_cell(spec):
-    base = spec.type.replace('_array', '')
-    if not spec.is_array:
-        return base
-    size = spec.validator('fixed_size<>')
-    if size:
-        return f'{base}[{size[0]}]'
-    if spec.validator(CUSTOM_PREFIX + 'per_joint') is not None:
-        return f'{base}[n]'
-    return f'{base}[]'
-
-
-def _value_text(value):
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, str):
-        return f"'{value}'"
-    if isinstance(value, tuple):
-        return '[' + ', '.join(_value_text(v) for v in value) + ']'
-    return repr(value)
-
-
-def _default_cell(spec):
-    if spec.default is None:
-        return custom.describe_default(spec) or '—'
-    if spec.default in ('', ()) and custom.describe_default(spec):
-        return f'`{_value_text(spec.default)}`: {custom.describe_default(spec)}'
-    return f'`{_value_text(spec.default)}`'
-
-
-def allowed_text(spec):
-    """Return what values a parameter allows, in words (the README's "allowed" column)."""
-    parts = []
-    for key, args in spec.validation:
-        if key.startswith(CUSTOM_PREFIX):
-            parts.append(custom.VALIDATORS[key[len(CUSTOM_PREFIX):]].doc)
-        elif key == 'bounds<>':
-            parts.append(f'[{args[0]}, {args[1]}]')
-        elif key in ('gt_eq<>', 'gt<>'):
-            parts.append(('≥ ' if key == 'gt_eq<>' else '> ') + str(args[0]))
-        elif key == 'one_of<>':
-            parts.append('one of ' + ', '.join(f'`{c}`' for c in args[0]))
-        elif key == 'unique<>':
-            parts.append('unique')
-        elif key == 'lower_element_bounds<>':
-            parts.append(f'each ≥ {args[0]}')
-        elif key == 'element_bounds<>':
-            parts.append(f'each in [{args[0]}, {args[1]}]')
-        elif key == 'not_empty<>':
-            parts.append('not empty')
-    return '; '.join(p for p in parts if p) or 'any'
-
-
-def readme_rows(schema):
-    """Return the README parameter table rows (without the header), one per parameter."""
-    rows = []
-    for spec in schema.specs:
-        rows.append('| ' + ' | '.join([
-            f'`{spec.name}`', _type_cell(spec), _default_cell(spec), spec.unit or '—',
-            allowed_text(spec), 'read-only' if spec.read_only else 'runtime',
-            spec.description]) + ' |')
-    return rows
-
-
-def readme_table(schema):
-    """Return the whole generated README parameter table, markers included."""
-    return '\n'.join([README_BEGIN,
-                      '| parameter | type | default | unit | allowed | access | description |',
-                      '|---|---|---|---|---|---|---|'] + readme_rows(schema) + [README_END])
-
-
-def rewrite_readme(path, schema):
-    """Replace the generated table of the README at ``path``; return True if it changed."""
-    with open(path, encoding='utf-8') as stream:
-        text = stream.read()
-    pattern = re.compile(re.escape(README_BEGIN) + '.*?' + re.escape(README_END), re.S)
-    if not pattern.search(text):
-        raise ConfigurationError(f'{path}: no generated parameter table markers')
-    new = pattern.sub(lambda m: readme_table(schema), text)
-    if new != text:
-        with open(path, 'w', encoding='utf-8') as stream:
-            stream.write(new)
-    return new != text
-
-
-def generate_parameter_library(schema):
-    """Return the schema in generate_parameter_library's own syntax (a dict for YAML).
-
-    The unit is folded into the description (``[unit]``), ``manip_dynamics::`` custom
-    validators keep their names (the library calls them from a validation module), and
-    wildcard ``<joint>`` parameters, which the library cannot express, are left out.
-    """
-    root = {}
-    for spec in schema.specs:
-        if spec.is_pattern:
-            continue
-        node = root
-        parts = spec.name.split('.')
-        for part in parts[:-1]:
-            node = node.setdefault(part, {})
-        entry = {'type': spec.type,
-                 'description': spec.description + (f' [{spec.unit}]' if spec.unit else ''),
-                 'read_only': spec.read_only}
-        if spec.default is not None:
-            entry['default_value'] = list(spec.default) if spec.is_array else spec.default
-        if spec.validation:
-            entry['validation'] = {k: list(v) for k, v in spec.validation}
-        node[parts[-1]] = entry
-    return {NODE_KEY: root}
-
-
-def main(argv=None):
-    """Rewrite the README table or print the generate_parameter_library YAML."""
-    parser = argparse.ArgumentParser(prog='python -m manip_dynamics.node.schema',
-                                     description=__doc__.split('\n')[0])
-    parser.add_argument('--readme', help='rewrite the parameter table of this README')
-    parser.add_argument('--generate-parameter-library', action='store_true',
-                        help="print the schema in generate_parameter_library's syntax")
-    args = parser.parse_args(argv)
-    schema = Schema()
-    if args.readme:
-        changed = rewrite_readme(args.readme, schema)
-        print(f'{args.readme}: parameter table {"rewritten" if changed else "up to date"}')
-    if args.generate_parameter_library:
-        yaml.safe_dump(generate_parameter_library(schema), sys.stdout, sort_keys=False,
-                       allow_unicode=True)
-    return 0
-
-
-if __name__ == '__main__':
-    sys.exit(main())

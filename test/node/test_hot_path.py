@@ -307,3 +307,62 @@ def test_compute_into_fills_in_place_and_matches_compute():
     with pytest.raises(NonFiniteError):
         model.compute_into(out, np.full(6, math.nan))
     np.testing.assert_array_equal(out.tau, before)
+
+
+def test_only_torques_subscribed_computes_tau_alone_with_the_same_numbers(context):
+    """Nobody listens but to ~/torques: the plan is tau alone (one RNEA pass), and tau,
+    with friction, a wrench and a reference acceleration, agrees with all outputs
+    subscribed to 1e-12."""
+    alone = Harness(context, subscribed=False, acceleration_source='topic', wrench_timeout=0.0)
+    every = Harness(context, subscribed=True, acceleration_source='topic', wrench_timeout=0.0)
+    try:
+        rng = np.random.default_rng(5)
+        h = WrenchStamped()
+        h.header.frame_id = 'panda_hand'
+        f, m = h.wrench.force, h.wrench.torque
+        f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in rng.uniform(-5, 5, 6))
+        reference = JointTrajectory(joint_names=PANDA, points=[JointTrajectoryPoint(
+            accelerations=[float(a) for a in rng.uniform(-2, 2, 7)])])
+        for harness in (alone, every):
+            harness.node._on_wrench(h)
+            harness.node._on_reference(reference)
+        for k in range(4):
+            msg = state(PANDA, rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7), (k, 1))
+            few = alone.sample(msg, refresh=True)
+            assert list(few) == ['~/torques']
+            assert alone.node.outputs.active(alone.node.server.served, 0.0).plan.wanted == \
+                {'tau'}
+            tau = np.array(few['~/torques'].effort)
+            many = every.sample(msg, refresh=True)
+            assert len(many) == len(OUTPUT_TOPICS)
+            expected = np.array(many['~/torques'].effort)
+            assert np.abs(tau - expected).max() <= 1e-12 * (1 + np.abs(expected).max())
+            assert np.array_equal(few['~/torques'].position, many['~/torques'].position)
+    finally:
+        alone.close()
+        every.close()
+
+
+@pytest.mark.parametrize('topic', [t for t, _ in OUTPUT_TOPICS if t != '~/torques'])
+def test_each_output_alone_matches_the_core(context, topic):
+    """One output subscribed (besides ~/torques): its values are the core's, to 1e-12."""
+    harness = Harness(context, subscribed=False, command_excludes_gravity=True)
+    try:
+        harness.subscribed[topic] = True
+        rng = np.random.default_rng(6)
+        q, qd = rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7)
+        out = harness.sample(state(PANDA, q, qd), refresh=True)
+        assert list(out) == [topic, '~/torques']
+        terms = harness.model.compute(q, qd, friction=harness.friction)
+        expected = {'~/inertia_matrix': terms.B.reshape(-1), '~/coriolis_matrix':
+                    terms.C.reshape(-1), '~/gravity_torques': terms.g,
+                    '~/coriolis_torques': terms.coriolis, '~/friction_torques': terms.friction,
+                    '~/external_torques': terms.external,
+                    '~/energy': [terms.kinetic, terms.potential],
+                    '~/effort_command': terms.tau - terms.g}[topic]
+        msg = out[topic]
+        got = msg.effort if isinstance(msg, JointState) else msg.data
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12, err_msg=topic)
+        np.testing.assert_allclose(out['~/torques'].effort, terms.tau, rtol=1e-12, atol=1e-12)
+    finally:
+        harness.close()

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Outputs beyond the seed over DDS, each against a route that catches a wrong sign or frame.
+"""Estimates, payload and task-space outputs over DDS, each against an independent route.
 
 Forward dynamics against B^-1(...) solved from the node's own published terms;
 the external-torque and wrench estimates against a known wrench the "robot"
