@@ -64,3 +64,11 @@ def rotate_to_base(h, R):
     out[:3] = R @ h[:3]
     out[3:] = R @ h[3:]
     return out
+
+
+def rotate_from_base(h, R):
+    """Express a wrench given in base axes in frame F's axes, R being F's orientation.
+
+    The inverse of :func:`rotate_to_base`: [R^T f; R^T mu], a new array.
+    """
+    return rotate_to_base(h, R.T)
