@@ -24,6 +24,11 @@
   :mod:`~manip_dynamics.core.payload`: friction, the external-wrench convention, a payload.
 * :mod:`~manip_dynamics.core.estimation`: forward dynamics, task-space inertia and the
   external-torque / wrench estimates.
+* :mod:`~manip_dynamics.core.observer`: the generalized-momentum observer of the external
+  torques (no qdd needed) and the inverse-dynamics tare;
+  :mod:`~manip_dynamics.core.contact`: contact detection with hysteresis;
+  :mod:`~manip_dynamics.core.wrench_estimate`: the end-effector wrench from external
+  torques by damped least squares, or the directions it cannot see.
 * :mod:`~manip_dynamics.core.acceleration`: joint accelerations from stamped velocities.
 * :mod:`~manip_dynamics.core.checks`: the identities checked on /diagnostics.
 * :mod:`~manip_dynamics.core.errors`: the one exception family.

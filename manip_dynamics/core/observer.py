@@ -59,10 +59,23 @@ O(dt^2) in the mean torque; the held input adds a lag of O(K_O dt^2) times
 the rate of change of tau_ext). It is the implicit-in-r integral form above
 with the implicit Euler factor 1 / (1 + K_O dt) replaced by exp(-K_O dt).
 
-Noise, for choosing K_O: white velocity noise of std s_v [rad/s] gives an
-estimate noise of std about K_O B_ii s_v (from the momentum difference,
-independent of the sample rate); white torque noise s_tau gives about
-s_tau sqrt(K_O dt / 2). Bandwidth is K_O / (2 pi) [Hz].
+Inputs the scheme assumes: tau_meas is the torque acting AT the stamp. A
+torque held constant over each period and reported at its start (zero-order
+hold) is off by half a step: an error of dt/2 times the rate of change of
+tau (0.14 N·m at 1 kHz on a Panda moving at ~25 rad/s^2). Exact Coulomb
+friction F_s sign(qd) flips within a step at every velocity reversal, and a
+plant that sticks is not F_s sign(qd) at all: on the simulated Panda that
+costs ~0.3 N·m against ~2e-3 N·m with a smoothed sign (Friction's
+sign_epsilon, e.g. 0.05 rad/s).
+
+Noise, for choosing K_O: white velocity noise of std s_qd [rad/s] gives an
+estimate noise of std about K_O s_qd |B_i,:| on joint i (|B_i,:| the norm of
+B's row i; it comes through the momentum difference and does not depend on
+the sample rate); white torque noise s_tau gives about s_tau sqrt(K_O dt / 2).
+Bandwidth is K_O / (2 pi) [Hz]; 95 % of a step is reached after 3 / K_O [s].
+On the Panda with s_qd = 1e-3 rad/s, s_tau = 0.05 N·m at 1 kHz, the free-
+motion noise std on joint 2 is 0.03 N·m at K_O = 10 (1.6 Hz, 300 ms to 95 %),
+0.14 at 50 (8 Hz, 60 ms), 0.27 at 100 and 0.52 N·m at 200 (32 Hz, 15 ms).
 
 :class:`ResidualTare` is the "tare" of the inverse-dynamics estimate: after a
 reset, the residual of the next sample becomes a bias subtracted from then on.

@@ -278,7 +278,7 @@ def estimate_wrench(J, tau_ext, damping: float = 0.0, rcond: float = DEFAULT_RCO
         raise InvalidParameterError('rcond', rcond, 'must be in [0, 1)')
     rows = _directions(directions)
     k = len(rows)
-    A = J[list(rows)]
+    A = J if k == 6 else J[list(rows)]
     # Scaling keeps the SVD and sigma^2 away from overflow for any finite input.
     scale = float(np.abs(A).max()) if n else 0.0
     result = WrenchEstimate(directions=tuple(WRENCH_LABELS[i] for i in rows),
@@ -290,7 +290,8 @@ def estimate_wrench(J, tau_ext, damping: float = 0.0, rcond: float = DEFAULT_RCO
         result.null_space, result.unobservable, result.reason = _refusal(
             A, rows, rcond, null, 'J is zero here')
         return result
-    U, s, Vt = np.linalg.svd(A / scale, full_matrices=True)
+    # The full U is needed only for the extra null directions when n < k.
+    U, s, Vt = np.linalg.svd(A / scale, full_matrices=n < k)
     s = s * scale
     rank = int(np.count_nonzero(s > rcond * s[0]))
     result.sigma_max = float(s[0])
@@ -313,7 +314,7 @@ def estimate_wrench(J, tau_ext, damping: float = 0.0, rcond: float = DEFAULT_RCO
     h = np.zeros(6)
     if t_scale > 0.0:
         with np.errstate(over='ignore', invalid='ignore'):
-            sel = U @ (coef * (Vt[:k] @ (tau / t_scale))) * t_scale
+            sel = U @ (coef * (Vt @ (tau / t_scale))) * t_scale
         if not np.isfinite(sel).all():
             result.amplification = math.inf
             result.reason = 'the wrench overflows the floating-point range (|tau_ext| too large)'
