@@ -27,6 +27,8 @@ force threshold switch the detector off (it then never reports contact).
 """
 
 import math
+from typing import Optional
+from typing import Sequence
 
 import numpy as np
 
@@ -61,8 +63,8 @@ class ContactDetector:
             (0, 1], a negative or non-finite force threshold.
     """
 
-    def __init__(self, thresholds, release_ratio: float = 0.5, force_threshold: float = 0.0,
-                 names=None):
+    def __init__(self, thresholds: Sequence[float], release_ratio: float = 0.5,
+                 force_threshold: float = 0.0, names: Optional[Sequence[str]] = None):
         self.names = tuple(names) if names is not None else None
         self.configure(thresholds, release_ratio, force_threshold)
         self.onset_count = 0
@@ -70,7 +72,7 @@ class ContactDetector:
         self.last_release = None
         self.reset()
 
-    def configure(self, thresholds, release_ratio: float = 0.5,
+    def configure(self, thresholds: Sequence[float], release_ratio: float = 0.5,
                   force_threshold: float = 0.0) -> None:
         """Set all levels at once (checked first: on error nothing changes); keeps the state.
 
@@ -129,7 +131,7 @@ class ContactDetector:
         self.onset_force = False
         self._force_high = False
 
-    def update(self, tau_ext, force=None, t=None) -> bool:
+    def update(self, tau_ext: np.ndarray, force=None, t: Optional[float] = None) -> bool:
         """Feed one estimate; return whether the robot is in contact after it.
 
         Args:

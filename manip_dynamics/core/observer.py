@@ -82,6 +82,7 @@ reset, the residual of the next sample becomes a bias subtracted from then on.
 """
 
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -101,6 +102,16 @@ def _positive(name, value, expected, allow_inf=False):
     if not x > 0.0 or (math.isinf(x) and not allow_inf) or math.isnan(x):
         raise InvalidParameterError(name, value, expected)
     return x
+
+
+def _count(n):
+    try:
+        ok = int(n) == n and n >= 1
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InvalidParameterError('n (number of joints)', n, 'must be an integer >= 1')
+    return int(n)
 
 
 class MomentumObserver:
@@ -126,7 +137,8 @@ class MomentumObserver:
         last_restart: 'first', 'reset' (or the reason given to
             :meth:`reset`), 'stamp', 'gap', or None when the last update
             integrated normally.
-        stamp: Stamp of the last sample [s], or None before the first.
+        stamp: Stamp of the last sample [s], or None before the first one
+            (and after :meth:`reset`).
         dt: Step of the last update [s] (0.0 when it restarted).
     """
 
@@ -134,9 +146,7 @@ class MomentumObserver:
                  '_e', '_p', '_p_new', '_beta', '_beta_new', '_m', '_shape', '_matrix')
 
     def __init__(self, n: int, gain: float, max_gap: float = math.inf):
-        if int(n) != n or n < 1:
-            raise InvalidParameterError('n (number of joints)', n, 'must be an integer >= 1')
-        self.n = int(n)
+        self.n = _count(n)
         self.gain = gain
         self.max_gap = max_gap
         self._shape = (self.n,)
@@ -186,8 +196,10 @@ class MomentumObserver:
         self._pending = str(reason)
         self.stamp = None
 
-    def update(self, t, qd, tau_meas, B, C, g, friction=None, external_known=None,
-               out=None) -> np.ndarray:
+    def update(self, t: float, qd: np.ndarray, tau_meas: np.ndarray, B: np.ndarray,
+               C: np.ndarray, g: np.ndarray, friction: Optional[np.ndarray] = None,
+               external_known: Optional[np.ndarray] = None,
+               out: Optional[np.ndarray] = None) -> np.ndarray:
         """Feed one sample; return the estimate of tau_ext = J^T h_e [N·m].
 
         Args:
@@ -296,7 +308,7 @@ class ResidualTare:
     __slots__ = ('n', 'bias', 'last_restart', '_pending')
 
     def __init__(self, n: int):
-        self.n = int(n)
+        self.n = _count(n)
         self.bias = np.zeros(self.n)
         self.last_restart = None
         self._pending = False
@@ -310,7 +322,7 @@ class ResidualTare:
         self.bias.fill(0.0)
         self._pending = False
 
-    def update(self, residual, out=None) -> np.ndarray:
+    def update(self, residual: np.ndarray, out: Optional[np.ndarray] = None) -> np.ndarray:
         """Return residual - bias [N·m] (``out`` filled, or a new array).
 
         Raises:

@@ -47,6 +47,8 @@ configurations of either robot fall below it, typical working poses are near
 """
 
 import math
+from typing import Optional
+from typing import Sequence
 
 import numpy as np
 
@@ -92,7 +94,7 @@ class WrenchEstimate:
         """True when a wrench is given."""
         return self.wrench is not None
 
-    def in_axes(self, R):
+    def in_axes(self, R: np.ndarray) -> Optional[np.ndarray]:
         """Return the wrench expressed in frame F's axes (R: F's orientation in base), or None.
 
         Only the axes change; the point of application stays the end effector's origin.
@@ -122,7 +124,7 @@ def _directions(directions):
     return tuple(sorted(rows))
 
 
-def describe_directions(basis, labels=WRENCH_LABELS):
+def describe_directions(basis: np.ndarray, labels: Sequence[str] = WRENCH_LABELS) -> list:
     """Write the span of some wrench directions as readable combinations of labels.
 
     Args:
@@ -182,7 +184,7 @@ def _eliminate(M, r, i, j):
             M[other] -= M[other, j] * M[r]
 
 
-def describe_screw(h, tol=1e-3):
+def describe_screw(h: np.ndarray, tol: float = 1e-3) -> str:
     """Say what a single wrench [f; mu] at the end-effector origin is, physically.
 
     Returns:
@@ -235,8 +237,9 @@ def _refusal(A, rows, rcond, null, why):
     return full, unobservable, reason
 
 
-def estimate_wrench(J, tau_ext, damping: float = 0.0, rcond: float = DEFAULT_RCOND,
-                    directions=None) -> WrenchEstimate:
+def estimate_wrench(J: np.ndarray, tau_ext: np.ndarray, damping: float = 0.0,
+                    rcond: float = DEFAULT_RCOND,
+                    directions: Optional[Sequence[str]] = None) -> WrenchEstimate:
     """Estimate the wrench h_e the end effector exerts from tau_ext = J^T h_e.
 
     Args:

@@ -310,9 +310,11 @@ def test_max_gap_and_n_are_checked():
         with pytest.raises(InvalidParameterError, match='max_gap'):
             MomentumObserver(2, 1.0, max_gap=gap)
     assert MomentumObserver(2, 1.0, max_gap=math.inf).max_gap == math.inf
-    for n in (0, -2, 1.5):
+    for n in (0, -2, 1.5, 'seven', None):
         with pytest.raises(InvalidParameterError, match='number of joints'):
             MomentumObserver(n, 1.0)
+        with pytest.raises(InvalidParameterError, match='number of joints'):
+            ResidualTare(n)
 
 
 def test_residual_tare_stores_the_next_residual_as_bias():
