@@ -68,6 +68,14 @@ def rotate_to_base(h, R):
     return out
 
 
+def rotate_from_base(h, R):
+    """Express a wrench given in base axes in frame F's axes, R being F's orientation.
+
+    The inverse of :func:`rotate_to_base`: [R^T f; R^T mu], a new array.
+    """
+    return rotate_to_base(h, R.T)
+
+
 def end_effector_jacobian(model, qp):
     """Return the end-effector Jacobian [J_P; J_O] in base axes, columns in joint order.
 
