@@ -253,3 +253,15 @@ def welded_urdf(urdf, parent, mass, com, inertia):
             f'<joint name="payload_joint" type="fixed"><parent link="{parent}"/>'
             '<child link="payload"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>')
     return urdf.replace('</robot>', link + '</robot>')
+
+
+def reference_model_from_urdf(urdf, joints):
+    """Return a Pinocchio model of URDF text with only ``joints`` movable, without manip_dynamics.
+
+    Every other joint is locked at its neutral position.
+    """
+    model = pin.buildModelFromXML(urdf)
+    locked = [model.getJointId(name) for name in model.names[1:] if name not in joints]
+    if locked:
+        model = pin.buildReducedModel(model, locked, pin.neutral(model))
+    return model

@@ -47,7 +47,9 @@ from manip_dynamics.core.errors import UnknownFrameError
 from manip_dynamics.core.friction import as_coefficients
 from manip_dynamics.core.friction import Friction
 from manip_dynamics.core.payload import merged_inertia
-from manip_dynamics.core.payload import payload_inertia
+from manip_dynamics.core.payload import NO_PAYLOAD
+from manip_dynamics.core.payload import spatial_inertia
+from manip_dynamics.core.payload import validate_payload
 from manip_dynamics.core.wrench import as_wrench
 from manip_dynamics.core.wrench import rotate_to_base
 
@@ -149,7 +151,7 @@ class DynamicsModel:
         self._payload_joint = ee.parentJoint
         self._payload_placement = ee.placement
         self._body_inertia = self._model.inertias[ee.parentJoint].copy()
-        self._payload = (0.0, (0.0, 0.0, 0.0), (0.0,) * 6)
+        self._payload = NO_PAYLOAD
 
     # -- construction -----------------------------------------------------------------
 
@@ -474,7 +476,11 @@ class DynamicsModel:
 
     @property
     def payload(self):
-        """(mass [kg], com [m], inertia (ixx, ixy, ixz, iyy, iyz, izz) [kg·m^2]) attached."""
+        """The attached payload: (mass [kg], com [m], inertia [kg·m^2]), zeros if none.
+
+        A :class:`~manip_dynamics.core.payload.Payload`; com and inertia in the
+        end-effector frame, inertia as (ixx, ixy, ixz, iyy, iyz, izz) about the CoM.
+        """
         return self._payload
 
     def set_payload(self, mass, com=(0.0, 0.0, 0.0), inertia=(0.0,) * 6):
@@ -482,16 +488,17 @@ class DynamicsModel:
 
         The payload's CoM and inertia are given in the end-effector frame (see
         :mod:`manip_dynamics.core.payload`); every term changes as if the URDF had the
-        payload welded to the end-effector link. Mass 0 removes it.
+        payload welded to the end-effector link. Mass 0 removes it, whatever com and
+        inertia hold; mass > 0 with a zero inertia is a point mass.
 
         Raises:
             DynamicsError: a non-physical payload (the model is then unchanged).
         """
-        body = payload_inertia(mass, com, inertia)
-        merged = merged_inertia(self._body_inertia, self._payload_placement, body)
+        payload = validate_payload(mass, com, inertia)
+        merged = merged_inertia(self._body_inertia, self._payload_placement,
+                                spatial_inertia(payload))
         self._model.inertias[self._payload_joint] = merged
-        self._payload = (float(mass), tuple(float(c) for c in com),
-                         tuple(float(i) for i in inertia))
+        self._payload = payload
 
     def forward_dynamics(self, q, qd, tau, h_e=None, wrench_frame=None, friction=None):
         """Return qdd = B^-1 (tau - C qd - F_v qd - F_s sign(qd) - g - J^T h_e), by ABA.

@@ -20,7 +20,25 @@ of mass is ``inertia`` = (ixx, ixy, ixz, iyy, iyz, izz) [kg·m^2] in the
 end-effector frame's axes (URDF's <inertia> convention). Attaching it adds
 its spatial inertia to the body that carries the end-effector frame, exactly
 as a URDF link welded to the end effector would be merged.
+
+What counts as a payload is judged by the values together, so that a user
+may set them one at a time in any order:
+
+* mass == 0: no payload, whatever ``com`` and ``inertia`` hold (they are not
+  checked for physics, only for shape and finiteness, and are not attached).
+* mass > 0: a physical rigid body. Its inertia about the CoM must be
+  symmetric positive semi-definite with principal moments I1 <= I2 <= I3
+  satisfying the triangle inequality I1 + I2 >= I3, each within a slack of
+  :data:`MOMENT_TOLERANCE` times the trace. These are exactly the inertias
+  of a non-negative mass distribution, degenerate ones included: all zeros
+  is a point mass (what most users know of a grasped object), one zero
+  moment with the other two equal is a thin rod. A negative moment, or
+  one moment larger than the sum of the other two, is refused.
 """
+
+from typing import NamedTuple
+from typing import Sequence
+from typing import Tuple
 
 import numpy as np
 import pinocchio as pin
@@ -28,68 +46,134 @@ import pinocchio as pin
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import InvalidParameterError
 
-#: Relative slack allowed on the triangle inequalities of the principal moments.
-TRIANGLE_TOLERANCE = 1e-9
+#: Slack on the principal-moment checks (>= 0 and triangle), relative to the trace.
+#: Rounding in eigvalsh is ~1e-16 of the trace; 1e-9 accepts values typed with a few
+#: digits that sit exactly on a limit (a thin rod) and still refuses any real violation.
+MOMENT_TOLERANCE = 1e-9
+
+ZERO_COM = (0.0, 0.0, 0.0)
+ZERO_INERTIA = (0.0,) * 6
 
 
-def inertia_matrix(values):
+class Payload(NamedTuple):
+    """A validated payload (a tuple, so ``mass, com, inertia = payload`` works).
+
+    Attributes:
+        mass: Mass [kg], >= 0; 0 means no payload.
+        com: Centre of mass in the end-effector frame [m].
+        inertia: (ixx, ixy, ixz, iyy, iyz, izz) about the CoM, end-effector axes [kg·m^2].
+    """
+
+    mass: float
+    com: Tuple[float, float, float]
+    inertia: Tuple[float, float, float, float, float, float]
+
+
+NO_PAYLOAD = Payload(0.0, ZERO_COM, ZERO_INERTIA)
+
+
+def inertia_matrix(values: Sequence[float]) -> np.ndarray:
     """Return the symmetric 3x3 tensor of (ixx, ixy, ixz, iyy, iyz, izz)."""
     ixx, ixy, ixz, iyy, iyz, izz = values
     return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
 
 
-def payload_inertia(mass, com, inertia):
-    """Validate a payload and return it as a Pinocchio spatial inertia.
-
-    Args:
-        mass: Payload mass [kg], >= 0.
-        com: Centre of mass in the end-effector frame [m], 3 values.
-        inertia: (ixx, ixy, ixz, iyy, iyz, izz) about the CoM [kg·m^2].
-
-    Returns:
-        pinocchio.Inertia of the payload, in the end-effector frame.
-
-    Raises:
-        InvalidParameterError: a negative/NaN mass, an inertia that is not
-            positive definite or violates the triangle inequalities, or an
-            inertia without mass.
-        DimensionError: com not 3 values or inertia not 6.
-    """
+def _mass(mass):
     try:
         m = float(mass)
     except (TypeError, ValueError):
         m = float('nan')
     if not np.isfinite(m) or m < 0.0:
         raise InvalidParameterError('payload.mass', mass, 'must be finite and >= 0 [kg]')
-    c = np.array(com, dtype=float).reshape(-1)
-    if c.size != 3:
-        raise DimensionError('payload.com ([x, y, z] in the end-effector frame)', c.size, 3)
-    if not np.isfinite(c).all():
-        raise InvalidParameterError('payload.com', list(com), 'must be finite [m]')
-    values = np.array(inertia, dtype=float).reshape(-1)
-    if values.size != 6:
-        raise DimensionError('payload.inertia (ixx, ixy, ixz, iyy, iyz, izz)', values.size, 6)
-    if not np.isfinite(values).all():
-        raise InvalidParameterError('payload.inertia', list(inertia), 'must be finite')
+    return m
+
+
+def _vector(name, value, size, what, unit):
+    try:
+        x = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(name, value, f'must be {size} numbers {unit}') from None
+    if x.size != size:
+        raise DimensionError(f'{name} ({what})', x.size, size)
+    if not np.isfinite(x).all():
+        raise InvalidParameterError(name, list(value), f'must be finite {unit}')
+    return x
+
+
+def check_physical_inertia(values: Sequence[float]) -> np.ndarray:
+    """Check that an inertia about the CoM is a physical one (module doc) and return it.
+
+    Args:
+        values: (ixx, ixy, ixz, iyy, iyz, izz) [kg·m^2], finite.
+
+    Returns:
+        The 3x3 tensor.
+
+    Raises:
+        InvalidParameterError: a negative principal moment, or the triangle
+            inequality violated (both beyond :data:`MOMENT_TOLERANCE`).
+    """
     tensor = inertia_matrix(values)
-    if m == 0.0:
-        if np.any(values):
-            raise InvalidParameterError('payload.inertia', list(inertia),
-                                        'must be zero when payload.mass is 0')
-        return pin.Inertia.Zero()
     moments = np.linalg.eigvalsh(tensor)
-    if moments[0] <= 0.0:
+    slack = MOMENT_TOLERANCE * float(np.abs(moments).sum())
+    if moments[0] < -slack:
         raise InvalidParameterError(
-            'payload.inertia', list(inertia),
-            f'must be positive definite (principal moments {moments.tolist()})')
-    a, b, c3 = moments
-    slack = TRIANGLE_TOLERANCE * moments.sum()
-    if a + b < c3 - slack:
+            'payload.inertia', list(values),
+            'must be positive semi-definite, i.e. principal moments >= 0 (zeros for a '
+            f'point mass); principal moments {moments.tolist()}')
+    if moments[0] + moments[1] < moments[2] - slack:
         raise InvalidParameterError(
-            'payload.inertia', list(inertia),
+            'payload.inertia', list(values),
             'principal moments must satisfy the triangle inequalities '
             f'(I1 + I2 >= I3; got {moments.tolist()})')
-    return pin.Inertia(m, c, tensor)
+    return tensor
+
+
+def validate_payload(mass, com=ZERO_COM, inertia=ZERO_INERTIA) -> Payload:
+    """Validate payload values together and return the payload they describe.
+
+    Args:
+        mass: Payload mass [kg], >= 0; 0 = no payload.
+        com: Centre of mass in the end-effector frame [m], 3 values.
+        inertia: (ixx, ixy, ixz, iyy, iyz, izz) about the CoM [kg·m^2], 6 values.
+
+    Returns:
+        The :class:`Payload` in use: :data:`NO_PAYLOAD` when the mass is 0
+        (``com`` and ``inertia`` are then only checked for shape and finiteness).
+
+    Raises:
+        InvalidParameterError: a negative/NaN mass, a non-finite com or inertia,
+            or with mass > 0 a non-physical inertia (see the module doc).
+        DimensionError: com not 3 values or inertia not 6.
+    """
+    m = _mass(mass)
+    c = _vector('payload.com', com, 3, '[x, y, z] in the end-effector frame', '[m]')
+    values = _vector('payload.inertia', inertia, 6, 'ixx, ixy, ixz, iyy, iyz, izz',
+                     '[kg·m^2]')
+    if m == 0.0:
+        return NO_PAYLOAD
+    check_physical_inertia(values)
+    return Payload(m, tuple(float(x) for x in c), tuple(float(x) for x in values))
+
+
+def payload_inertia(mass, com=ZERO_COM, inertia=ZERO_INERTIA) -> pin.Inertia:
+    """Validate a payload (:func:`validate_payload`) and return its spatial inertia.
+
+    Returns:
+        pinocchio.Inertia of the payload in the end-effector frame; the zero
+        inertia when the mass is 0.
+
+    Raises:
+        DynamicsError: as :func:`validate_payload`.
+    """
+    return spatial_inertia(validate_payload(mass, com, inertia))
+
+
+def spatial_inertia(payload: Payload) -> pin.Inertia:
+    """Return a validated payload's pinocchio.Inertia in the end-effector frame."""
+    if payload.mass == 0.0:
+        return pin.Inertia.Zero()
+    return pin.Inertia(payload.mass, np.array(payload.com), inertia_matrix(payload.inertia))
 
 
 def merged_inertia(body_inertia, frame_placement, payload):
@@ -101,3 +185,70 @@ def merged_inertia(body_inertia, frame_placement, payload):
         payload: The payload's pinocchio.Inertia in the end-effector frame.
     """
     return body_inertia + frame_placement.act(payload)
+
+
+def combine_point_masses(m0: float, c0: Sequence[float], m1: float,
+                         c1: Sequence[float]) -> Tuple[float, np.ndarray]:
+    """Return (m, c) of two masses carried together: m = m0 + m1, c = (m0 c0 + m1 c1) / m.
+
+    m1 may be negative (a correction that removes mass). When m <= 0 the CoM
+    is undefined and returned as zeros.
+
+    Args:
+        m0, c0: First mass [kg] and its CoM [m].
+        m1, c1: Second mass [kg] and its CoM [m], same axes.
+    """
+    m = float(m0) + float(m1)
+    if m <= 0.0:
+        return m, np.zeros(3)
+    return m, (float(m0) * np.asarray(c0, float) + float(m1) * np.asarray(c1, float)) / m
+
+
+def _double(x, decimals):
+    """Format x as a YAML double (always with a '.', never '-0.0')."""
+    text = f'{round(float(x), decimals) + 0.0:.{decimals}f}'.rstrip('0')
+    return text + '0' if text.endswith('.') else text
+
+
+def _fields(payload, decimals):
+    mass, com, inertia = validate_payload(*payload)
+    return (_double(mass, decimals), '[' + ', '.join(_double(c, decimals) for c in com) + ']',
+            '[' + ', '.join(_double(i, decimals + 2) for i in inertia) + ']')
+
+
+def _node(node_name):
+    name = str(node_name).strip()
+    return name if name.startswith('/') else '/' + name
+
+
+def param_set_snippet(node_name: str, payload, decimals: int = 4) -> str:
+    """Return the ``ros2 param set`` commands that configure a payload, one per line.
+
+    The order inertia, com, mass is accepted from any current payload: with a
+    mass > 0 a zero inertia is a valid point mass, and with mass 0 com and
+    inertia are kept for later; the mass comes last. Numbers are always
+    written with a decimal point, as ROS double parameters need.
+
+    Args:
+        node_name: The node's name, with or without namespace ('dynamics_node').
+        payload: (mass [kg], com [m], inertia [kg·m^2]), validated.
+        decimals: Decimals of mass and com (inertia gets two more).
+    """
+    mass, com, inertia = _fields(payload, decimals)
+    node = _node(node_name)
+    return (f"ros2 param set {node} payload.inertia '{inertia}'\n"
+            f"ros2 param set {node} payload.com '{com}'\n"
+            f'ros2 param set {node} payload.mass {mass}')
+
+
+def yaml_snippet(node_name: str, payload, decimals: int = 4) -> str:
+    """Return a ``--params-file`` YAML block that configures a payload.
+
+    Args:
+        node_name: The node's name, with or without namespace.
+        payload: (mass [kg], com [m], inertia [kg·m^2]), validated.
+        decimals: As for :func:`param_set_snippet`.
+    """
+    mass, com, inertia = _fields(payload, decimals)
+    return (f'{_node(node_name)}:\n  ros__parameters:\n'
+            f'    payload: {{mass: {mass}, com: {com}, inertia: {inertia}}}\n')

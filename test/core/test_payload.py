@@ -17,23 +17,33 @@
 import numpy as np
 import pinocchio as pin
 import pytest
+import yaml
 
 from checks import assert_allclose
+from checks import PANDA_ARM
+from checks import reference_model_from_urdf
 from checks import welded_urdf
+from manip_dynamics import DynamicsModel
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.errors import InvalidParameterError
+from manip_dynamics.core.payload import combine_point_masses
 from manip_dynamics.core.payload import merged_inertia
+from manip_dynamics.core.payload import NO_PAYLOAD
+from manip_dynamics.core.payload import param_set_snippet
 from manip_dynamics.core.payload import payload_inertia
+from manip_dynamics.core.payload import validate_payload
+from manip_dynamics.core.payload import yaml_snippet
 from manip_dynamics.core.robot_model import build_model
 from manip_dynamics.core.robot_model import reduce_model
 from manip_dynamics.core.robot_model import urdf_from_file
 from manip_dynamics.core.robot_model import urdf_path_from_robot_name
 
-PANDA = [f'panda_joint{i}' for i in range(1, 8)]
+PANDA = list(PANDA_ARM)
 MASS = 1.7
 COM = (0.02, -0.01, 0.09)
 INERTIA = (0.012, 0.001, -0.002, 0.010, 0.0005, 0.008)
+ZEROS = (0.0,) * 6
 
 
 @pytest.fixture(scope='module')
@@ -62,33 +72,136 @@ def test_merge_matches_a_welded_urdf(panda_urdf):
                         pin.computeGeneralizedGravity(welded, d2, q), 1e-10, 'g')
 
 
-def test_zero_payload_changes_nothing():
-    """A zero payload is the zero inertia."""
-    zero = payload_inertia(0.0, [0.0, 0.0, 0.0], [0.0] * 6)
+@pytest.mark.parametrize('inertia', [ZEROS, INERTIA], ids=['point_mass', 'rigid_body'])
+def test_set_payload_equals_a_welded_urdf_in_every_term(panda_urdf, inertia):
+    """set_payload (a point mass too) gives B, C and g of Pinocchio on the welded URDF."""
+    model = DynamicsModel.from_urdf(panda_urdf, joints=PANDA)
+    model.set_payload(MASS, COM, inertia)
+    assert model.payload == (MASS, COM, inertia)
+    reference = reference_model_from_urdf(
+        welded_urdf(panda_urdf, 'panda_hand', MASS, COM, inertia), PANDA)
+    data = reference.createData()
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        q, qd = rng.uniform(-1.5, 1.5, (2, 7))
+        terms = model.compute(q, qd)
+        assert_allclose(terms.B, pin.crba(reference, data, q), 1e-12, 'B')
+        assert_allclose(terms.C, pin.computeCoriolisMatrix(reference, data, q, qd), 1e-11,
+                        'C')
+        assert_allclose(terms.g, pin.computeGeneralizedGravity(reference, data, q), 1e-11,
+                        'g')
+
+
+def test_point_mass_is_valid_and_a_zero_payload_changes_nothing():
+    """A point mass is a physical payload; mass 0 is the zero inertia."""
+    point = payload_inertia(MASS, COM, ZEROS)
+    assert point.mass == MASS
+    assert_allclose(point.lever, COM, 0.0, 'com')
+    assert_allclose(point.inertia, np.zeros((3, 3)), 0.0, 'inertia about the CoM')
+    zero = payload_inertia(0.0, [0.0, 0.0, 0.0], ZEROS)
     assert zero.mass == 0.0
     assert_allclose(zero.inertia, np.zeros((3, 3)), 0.0, 'inertia')
 
 
-@pytest.mark.parametrize('mass, com, inertia, error, needle', [
-    (-1.0, COM, INERTIA, InvalidParameterError, 'payload.mass'),
-    (float('nan'), COM, INERTIA, InvalidParameterError, 'payload.mass'),
-    (1.0, (0.0, 0.0), INERTIA, DimensionError, 'payload.com'),
-    (1.0, (0.0, float('inf'), 0.0), INERTIA, InvalidParameterError, 'payload.com'),
-    (1.0, COM, INERTIA[:5], DimensionError, 'payload.inertia'),
-    (1.0, COM, (0.01, 0.0, 0.0, -0.01, 0.0, 0.01), InvalidParameterError, 'positive definite'),
-    (1.0, COM, (0.01, 0.02, 0.0, 0.01, 0.0, 0.01), InvalidParameterError, 'positive definite'),
-    (1.0, COM, (0.01, 0.0, 0.0, 0.01, 0.0, 0.05), InvalidParameterError, 'triangle'),
-    (0.0, COM, INERTIA, InvalidParameterError, 'zero when payload.mass is 0'),
+@pytest.mark.parametrize('com, inertia', [
+    (COM, INERTIA),
+    ((0.5, 0.2, -0.1), (0.01, 0.0, 0.0, -0.01, 0.0, 0.01)),   # not physical, kept for later
+    ((0.0, 0.0, 0.0), (0.01, 0.0, 0.0, 0.01, 0.0, 0.05)),     # triangle violated
 ])
-def test_invalid_payloads_are_refused(mass, com, inertia, error, needle):
-    """Negative mass, non-physical inertia or wrong sizes raise a named DynamicsError."""
+def test_zero_mass_is_no_payload_whatever_com_and_inertia_hold(panda_urdf, com, inertia):
+    """mass 0 means no payload: com and inertia are not an error and are not attached."""
+    assert validate_payload(0.0, com, inertia) == NO_PAYLOAD
+    model = DynamicsModel.from_urdf(panda_urdf, joints=PANDA)
+    q = np.linspace(-1.0, 1.0, 7)
+    bare = model.compute(q, np.ones(7))
+    model.set_payload(MASS, COM, INERTIA)
+    model.set_payload(0.0, com, inertia)
+    assert model.payload == NO_PAYLOAD
+    again = model.compute(q, np.ones(7))
+    assert_allclose(again.B, bare.B, 0.0, 'B')
+    assert_allclose(again.g, bare.g, 0.0, 'g')
+
+
+@pytest.mark.parametrize('mass, com, inertia, error, needles', [
+    (-1.0, COM, INERTIA, InvalidParameterError, ('payload.mass', '>= 0')),
+    (float('nan'), COM, INERTIA, InvalidParameterError, ('payload.mass', 'finite')),
+    ('heavy', COM, INERTIA, InvalidParameterError, ('payload.mass',)),
+    (1.0, (0.0, 0.0), INERTIA, DimensionError, ('payload.com', 'expected length 3')),
+    (0.0, (0.0, 0.0), INERTIA, DimensionError, ('payload.com', 'expected length 3')),
+    (1.0, (0.0, float('inf'), 0.0), INERTIA, InvalidParameterError, ('payload.com', 'finite')),
+    (0.0, (0.0, float('nan'), 0.0), INERTIA, InvalidParameterError, ('payload.com', 'finite')),
+    (1.0, COM, INERTIA[:5], DimensionError, ('payload.inertia', 'expected length 6')),
+    (0.0, COM, INERTIA[:5], DimensionError, ('payload.inertia', 'expected length 6')),
+    (1.0, COM, (0.01, 0.0, 0.0, float('nan'), 0.0, 0.01), InvalidParameterError,
+     ('payload.inertia', 'finite')),
+    (1.0, COM, (0.01, 0.0, 0.0, -0.01, 0.0, 0.01), InvalidParameterError,
+     ('payload.inertia', 'positive semi-definite')),
+    (1.0, COM, (0.01, 0.02, 0.0, 0.01, 0.0, 0.01), InvalidParameterError,
+     ('payload.inertia', 'positive semi-definite')),
+    (1.0, COM, (0.01, 0.0, 0.0, 0.01, 0.0, 0.05), InvalidParameterError,
+     ('payload.inertia', 'triangle')),
+    (1.0, COM, (0.0, 0.0, 0.0, 0.0, 0.0, 1e-4), InvalidParameterError,
+     ('payload.inertia', 'triangle')),
+])
+def test_invalid_payloads_are_refused(mass, com, inertia, error, needles):
+    """Bad mass, sizes, non-finite values or (with mass > 0) non-physical inertia raise."""
     with pytest.raises(error) as info:
-        payload_inertia(mass, com, inertia)
-    assert needle in str(info.value)
+        validate_payload(mass, com, inertia)
+    for needle in needles:
+        assert needle in str(info.value)
     assert isinstance(info.value, DynamicsError)
 
 
-def test_thin_rod_is_the_triangle_limit():
-    """A nearly thin rod (I1 = I2, I3 small) sits at the triangle limit and is accepted."""
-    payload = payload_inertia(1.0, COM, (0.01, 0.0, 0.0, 0.01, 0.0, 1e-6))
-    assert payload.mass == 1.0
+def test_refused_payload_leaves_the_model_unchanged(panda_urdf):
+    """A refused set_payload keeps the previous payload and terms."""
+    model = DynamicsModel.from_urdf(panda_urdf, joints=PANDA)
+    model.set_payload(MASS, COM, ZEROS)
+    q = np.linspace(-1.0, 1.0, 7)
+    before = model.gravity_torques(q)
+    with pytest.raises(InvalidParameterError):
+        model.set_payload(2.0, COM, (0.01, 0.0, 0.0, 0.01, 0.0, 0.05))
+    assert model.payload == (MASS, COM, ZEROS)
+    assert_allclose(model.gravity_torques(q), before, 0.0, 'g')
+
+
+@pytest.mark.parametrize('inertia', [
+    (0.01, 0.0, 0.0, 0.01, 0.0, 1e-6),     # nearly a thin rod along z
+    (0.01, 0.0, 0.0, 0.01, 0.0, 0.0),      # a thin rod along z: I3 = 0, I1 = I2
+    (0.005, 0.005, 0.0, 0.005, 0.0, 0.01),  # the same rod along (1, -1, 0)/sqrt(2)
+    (0.01, 0.0, 0.0, 0.01, 0.0, 0.02),     # a flat disc: I1 + I2 = I3 exactly
+])
+def test_triangle_limits_are_accepted(inertia):
+    """Thin rods and flat plates sit on the triangle limit (within the tolerance): physical."""
+    assert validate_payload(1.0, COM, inertia).inertia == inertia
+
+
+def test_combine_point_masses():
+    """m = m0 + m1 and c = (m0 c0 + m1 c1) / m; a vanishing total gives zeros."""
+    m, c = combine_point_masses(1.0, (0.1, 0.0, 0.0), 3.0, (0.0, 0.2, -0.4))
+    assert m == 4.0
+    assert_allclose(c, [0.025, 0.15, -0.3], 1e-15, 'com')
+    m, c = combine_point_masses(2.0, (0.1, 0.0, 0.0), -0.5, (0.1, 0.0, 0.4))
+    assert_allclose(c, [0.1, 0.0, -0.4 / 3.0], 1e-15, 'com after removing mass')
+    assert combine_point_masses(1.0, COM, -1.0, COM)[0] == 0.0
+
+
+def test_snippets_parse_back_to_the_payload():
+    """The YAML block and the ros2 param set values parse (as YAML) to the same doubles."""
+    payload = (1.23456, (0.0201723, -0.0000004, 0.08), ZEROS)
+    block = yaml.safe_load(yaml_snippet('arm/dynamics_node', payload))
+    values = block['/arm/dynamics_node']['ros__parameters']['payload']
+    assert values == {'mass': 1.2346, 'com': [0.0202, 0.0, 0.08], 'inertia': [0.0] * 6}
+    assert all(isinstance(x, float) for x in [values['mass']] + values['com'])
+    lines = param_set_snippet('/dynamics_node', payload).splitlines()
+    assert [line.split()[4] for line in lines] == [
+        'payload.inertia', 'payload.com', 'payload.mass']  # mass last: valid in any state
+    for line in lines:
+        assert line.startswith('ros2 param set /dynamics_node payload.')
+    parsed = {line.split()[4]: yaml.safe_load(line.split(' ', 5)[5].strip("'"))
+              for line in lines}
+    assert parsed == {'payload.mass': 1.2346, 'payload.com': [0.0202, 0.0, 0.08],
+                      'payload.inertia': [0.0] * 6}
+    assert isinstance(parsed['payload.mass'], float)
+    whole = yaml.safe_load(yaml_snippet('n', (2.0, (0.0, 0.0, 0.1), ZEROS)))
+    assert whole['/n']['ros__parameters']['payload']['mass'] == 2.0
+    assert isinstance(whole['/n']['ros__parameters']['payload']['mass'], float)
