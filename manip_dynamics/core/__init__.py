@@ -24,6 +24,9 @@
   :mod:`~manip_dynamics.core.payload`: friction, the external-wrench convention, a payload.
 * :mod:`~manip_dynamics.core.estimation`: forward dynamics, task-space inertia and the
   external-torque / wrench estimates.
+* :mod:`~manip_dynamics.core.payload_estimation`: the payload's mass and CoM fitted to
+  the torque residual of quasi-static samples.
+* :mod:`~manip_dynamics.core.limits`: URDF effort limits, |tau| / limit, payload capacity.
 * :mod:`~manip_dynamics.core.acceleration`: joint accelerations from stamped velocities.
 * :mod:`~manip_dynamics.core.checks`: the identities checked on /diagnostics.
 * :mod:`~manip_dynamics.core.errors`: the one exception family.

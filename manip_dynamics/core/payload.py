@@ -204,6 +204,30 @@ def combine_point_masses(m0: float, c0: Sequence[float], m1: float,
     return m, (float(m0) * np.asarray(c0, float) + float(m1) * np.asarray(c1, float)) / m
 
 
+def skew(v) -> np.ndarray:
+    """Return S(v), the matrix with S(v) w = v x w."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def payload_regressor(model, q) -> np.ndarray:
+    """Return Y(q) (n x 4): the gravity torques of a payload are Y(q) [m, m c] [N·m].
+
+    Y = [-J_P^T g0, J_O^T S(g0) R_ee], with J_P, J_O the linear and angular rows of
+    the end-effector Jacobian in base axes and R_ee its orientation: the gradient
+    of the payload's potential -m g0^T (p_ee + R_ee c), derived in
+    :mod:`manip_dynamics.core.payload_estimation`. Added to g(q) in the package's
+    sign (the joints must supply it), like a payload set with ``set_payload``.
+
+    Args:
+        model: A DynamicsModel (its gravity and end-effector frame are used).
+        q: Joint positions [rad or m].
+    """
+    J = model.jacobian(q)
+    R, _ = model.frame_placement(q, model.end_effector_frame)
+    g0 = model.gravity
+    return np.hstack([-(J[:3].T @ g0)[:, None], J[3:].T @ skew(g0) @ R])
+
+
 def _double(x, decimals):
     """Format x as a YAML double (always with a '.', never '-0.0')."""
     text = f'{round(float(x), decimals) + 0.0:.{decimals}f}'.rstrip('0')

@@ -1,0 +1,400 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Payload mass and CoM from the external-torque residual of quasi-static samples.
+
+A payload of mass m whose CoM sits at c (end-effector frame) is at
+p_c = p_ee + R_ee c in the base. Its potential is U = -m g0^T p_c, so it adds
+the gravity torques
+
+    g_p(q) = dU/dq = -J_c(q)^T m g0,    J_c = J_P - S(R_ee c) J_O,
+           = -J_P^T g0 m + J_O^T S(g0) R_ee (m c) = Y(q) phi,   (payload_regressor)
+
+with J_P, J_O the linear and angular rows of the end-effector Jacobian in
+base axes, S(v) the skew matrix of v (S(v) w = v x w) and phi = [m, m cx,
+m cy, m cz]: linear in phi. With the model carrying a configured payload
+phi0, the residual of a still arm tau_meas - g(q) is Y(q) (phi_true - phi0),
+so a least-squares fit of phi1 over several poses gives the payload to
+configure, phi = phi0 + phi1: m = m0 + m1, c = (m0 c0 + m1 c1) / m.
+
+Only the components of c across gravity enter one pose (the moment is
+c x m g0), so the fit needs poses whose gravity directions, seen in the
+end-effector frame, differ: rotating about the vertical adds nothing.
+The inertia does not enter static torques and is not estimated.
+"""
+
+import collections
+import dataclasses
+import math
+from typing import Optional
+from typing import Tuple
+
+import numpy as np
+
+from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.errors import InvalidParameterError
+from manip_dynamics.core.errors import NonFiniteError
+from manip_dynamics.core.payload import Payload
+from manip_dynamics.core.payload import payload_regressor
+from manip_dynamics.core.payload import validate_payload
+from manip_dynamics.core.payload import ZERO_INERTIA
+
+#: Quasi-static samples of one pose are summed in bins of at most this duration [s];
+#: the window drops whole bins, so it may drop up to this much of its oldest data.
+BIN_DURATION = 0.1
+#: A total mass below this [kg] (or within 3 standard deviations of 0) is no payload.
+MASS_RESOLUTION = 1e-3
+#: Default largest condition number of the column-scaled regressor (see the tests).
+MAX_CONDITION = 100.0
+PARAMETER_NAMES = ('mass', 'mass·com.x', 'mass·com.y', 'mass·com.z')
+
+
+@dataclasses.dataclass
+class PayloadEstimate:
+    """The outcome of :meth:`PayloadEstimator.estimate`.
+
+    Attributes:
+        success: Whether the data determined the fit; if not, ``message`` says
+            what is missing and the numbers below are NaN where not computed.
+        message: One line for a user: the values, or what is missing.
+        mass: Payload mass to configure [kg] (configured + residual).
+        com: Its CoM in the end-effector frame [m].
+        inertia: Zeros: not observable from static poses [kg·m^2].
+        mass_std: Standard deviation of ``mass`` from the fit [kg].
+        com_std: Standard deviations of ``com`` [m].
+        added_mass: m1, the mass the residual adds to the configured payload [kg].
+        added_moment: m1 c1, the first moment it adds [kg·m].
+        residual_rms: RMS of the fit's residual over pose-averaged torques [N·m].
+        samples: Quasi-static samples in the window.
+        poses: Poses held long enough, fitted as one average each.
+        orientations: Distinct end-effector orientations among them.
+        condition: Condition number of the column-scaled regressor.
+    """
+
+    success: bool
+    message: str
+    mass: float = math.nan
+    com: Tuple[float, float, float] = (math.nan,) * 3
+    inertia: Tuple[float, ...] = ZERO_INERTIA
+    mass_std: float = math.nan
+    com_std: Tuple[float, float, float] = (math.nan,) * 3
+    added_mass: float = math.nan
+    added_moment: Tuple[float, float, float] = (math.nan,) * 3
+    residual_rms: float = math.nan
+    samples: int = 0
+    poses: int = 0
+    orientations: int = 0
+    condition: float = math.nan
+
+    @property
+    def payload(self) -> Optional[Payload]:
+        """The payload to configure, or None when the fit failed."""
+        if not self.success:
+            return None
+        return Payload(self.mass, self.com, self.inertia)
+
+
+def _positive(name, value):
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        x = math.nan
+    if not math.isfinite(x) or x <= 0.0:
+        raise InvalidParameterError(f'payload_estimation.{name}', value, 'must be finite and > 0')
+    return x
+
+
+class PayloadEstimator:
+    """Collects quasi-static samples and fits the payload their torque residual reveals.
+
+    Feed it every sample with :meth:`add` (moving ones are judged and
+    skipped), then call :meth:`estimate`; :meth:`reset` forgets everything.
+    Quasi-static samples are averaged per pose (consecutive samples within
+    ``pose_tol`` of the pose's first one), and every pose weighs the same in
+    the fit, so a long-held pose does not dominate and noise averages out.
+
+    Args:
+        model: The DynamicsModel the residual was computed with: :meth:`estimate`
+            uses its kinematics, gravity and configured payload (call it from the
+            thread that uses the model, like every model call).
+        window: Only samples stamped at most this long before the newest stamp are
+            fitted [s] (to within :data:`BIN_DURATION`, never older).
+        qd_tol: A sample is quasi-static when every |qd_i| <= qd_tol [rad/s or m/s]
+            (above a still arm's velocity noise, ~1e-3; Coriolis torques negligible),
+        qdd_tol: ... and every |qdd_i| <= qdd_tol [rad/s^2 or m/s^2] (the payload's own
+            inertial torque is then ~1 % of its weight's), qdd being the change of qd
+            since the newest sample at least ``accel_span`` older, over that time.
+        accel_span: [s] Differencing qd over >= 100 ms makes 1e-3 rad/s of velocity
+            noise read as ~0.014 rad/s^2, well below qdd_tol, at any rate; streams
+            slower than 10 Hz use the previous sample. Differences lag, so a still
+            sample is used once the next ``2 accel_span`` of samples are still too:
+            the start of a motion is dropped (and the newest ``2 accel_span`` wait).
+        max_gap: [s] A sample with no earlier sample within this time is not judged
+            (and not used): qd differenced over a long gap says nothing of qdd.
+        pose_tol: [rad or m] Pose averaging tolerance, per joint.
+        min_pose_duration: [s] A pose is fitted when its samples span at least this.
+        min_samples: Quasi-static samples needed in the window.
+        min_orientations: Distinct end-effector orientations needed among the poses.
+        orientation_angle: [deg] Two poses' orientations are distinct when the
+            gravity directions in end-effector axes differ by at least this angle
+            (only that direction changes what the payload does to the torques).
+        max_condition: Largest condition number accepted for the column-scaled
+            regressor (the fit is refused above it: the poses do not determine it).
+    """
+
+    def __init__(self, model, window=120.0, qd_tol=0.02, qdd_tol=0.1, accel_span=0.1,
+                 max_gap=1.0, pose_tol=0.02, min_pose_duration=0.5, min_samples=10,
+                 min_orientations=3, orientation_angle=20.0, max_condition=MAX_CONDITION):
+        self.model = model
+        self.window = _positive('window', window)
+        self.qd_tol = _positive('qd_tol', qd_tol)
+        self.qdd_tol = _positive('qdd_tol', qdd_tol)
+        self.accel_span = _positive('accel_span', accel_span)
+        self.max_gap = _positive('max_gap', max_gap)
+        self.pose_tol = _positive('pose_tol', pose_tol)
+        self.min_pose_duration = _positive('min_pose_duration', min_pose_duration)
+        self.min_samples = int(_positive('min_samples', min_samples))
+        self.min_orientations = int(_positive('min_orientations', min_orientations))
+        self.orientation_angle = _positive('orientation_angle', orientation_angle)
+        self.max_condition = _positive('max_condition', max_condition)
+        self._n = model.n
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every sample (call it when the payload or model changes, and per estimate)."""
+        self._history = collections.deque()   # (t, q, qd or None): judging qdd
+        self._pending = collections.deque()   # (t, q, r) still, awaiting confirmation
+        self._bins = collections.deque()      # [pose, t_first, t_last, count, sum q, sum r]
+        self._pose = -1
+        self._pose_q = None
+        self._last = None
+        self.received = 0
+        self.moving = 0
+
+    def _vector(self, x, what):
+        x = np.array(x, dtype=float).reshape(-1)  # a copy: callers reuse their buffers
+        if x.size != self._n:
+            raise DimensionError(what, x.size, self._n)
+        if not np.isfinite(x).all():
+            raise NonFiniteError(what, int(np.flatnonzero(~np.isfinite(x))[0]),
+                                 self.model.joint_names)
+        return x
+
+    def add(self, t, q, qd, tau_residual) -> bool:
+        """Add one sample; return whether it is judged quasi-static.
+
+        A quasi-static sample is kept, and used once the next ``2 accel_span``
+        seconds of samples are quasi-static too.
+
+        Args:
+            t: Sample stamp [s] (header stamp). A stamp earlier than the previous
+                sample's (a clock jump) resets the estimator first.
+            q: Joint positions [rad or m], model joint order.
+            qd: Joint velocities, or None to difference q instead.
+            tau_residual: tau_meas - (B qdd + C qd + F_v qd + F_s sign(qd) + g) of the
+                model with its configured payload [N·m]: the package's tau_ext.
+
+        Raises:
+            DynamicsError: wrong length or non-finite input (nothing is added).
+        """
+        t = float(t)
+        if not math.isfinite(t):
+            raise NonFiniteError('sample stamp')
+        q = self._vector(q, 'q')
+        r = self._vector(tau_residual, 'tau_residual')
+        if qd is not None:
+            qd = self._vector(qd, 'qd')
+        if self._last is not None and t < self._last:
+            self.reset()
+        self._last = t
+        self.received += 1
+        still = self._judge(t, q, qd)
+        pending = self._pending
+        if still:
+            pending.append((t, q, r))
+            settled = t - 2.0 * self.accel_span
+            while pending and pending[0][0] <= settled:
+                self._keep(*pending.popleft())
+        else:
+            self.moving += 1 + len(pending)
+            pending.clear()
+        cutoff = t - self.window
+        while self._bins and self._bins[0][2] < cutoff:
+            self._bins.popleft()
+        return still
+
+    def _judge(self, t, q, qd):
+        history = self._history
+        reach = t - self.accel_span
+        while len(history) >= 2 and history[1][0] <= reach:
+            history.popleft()
+        ref = None
+        if history and history[0][0] <= reach and t - history[0][0] <= self.max_gap:
+            ref = history[0]
+        if qd is None and ref is not None:
+            qd = (q - ref[1]) / (t - ref[0])
+        history.append((t, q, qd))
+        if ref is None or qd is None or ref[2] is None:
+            return False
+        if np.max(np.abs(qd)) > self.qd_tol:
+            return False
+        return np.max(np.abs(qd - ref[2])) <= self.qdd_tol * (t - ref[0])
+
+    def _keep(self, t, q, r):
+        if self._pose_q is None or np.max(np.abs(q - self._pose_q)) > self.pose_tol:
+            self._pose += 1
+            self._pose_q = q
+        last = self._bins[-1] if self._bins else None
+        if last is None or last[0] != self._pose or t - last[1] >= BIN_DURATION:
+            self._bins.append([self._pose, t, t, 1, q.copy(), r.copy()])
+        else:
+            last[2] = t
+            last[3] += 1
+            last[4] += q
+            last[5] += r
+
+    def _poses(self):
+        """Return (samples, [(count, t_first, t_last, mean q, mean r)]) in the window."""
+        if self._last is None:
+            return 0, []
+        cutoff = self._last - self.window
+        poses = {}
+        samples = 0
+        for pose, t0, t1, count, sq, sr in self._bins:
+            if t0 < cutoff:
+                continue
+            samples += count
+            if pose not in poses:
+                poses[pose] = [0, t0, t1, np.zeros(self._n), np.zeros(self._n)]
+            p = poses[pose]
+            p[0] += count
+            p[1], p[2] = min(p[1], t0), max(p[2], t1)
+            p[3] += sq
+            p[4] += sr
+        return samples, [(c, t0, t1, sq / c, sr / c) for c, t0, t1, sq, sr in poses.values()]
+
+    def estimate(self, configured=None) -> PayloadEstimate:
+        """Fit the payload the quasi-static samples in the window reveal.
+
+        Args:
+            configured: The payload the residual was computed with, as
+                (mass, com[, inertia]); default: the model's ``payload``.
+
+        Returns:
+            A :class:`PayloadEstimate`: on success the payload to configure
+            (configured + what the residual adds, inertia zeros); otherwise
+            success False and a message saying what is missing.
+        """
+        model = self.model
+        m0, c0 = (model.payload if configured is None else validate_payload(*configured))[:2]
+        g0 = model.gravity
+        if not np.linalg.norm(g0) > 0.0:
+            return PayloadEstimate(False, 'gravity is zero: static torques carry no payload')
+        samples, poses = self._poses()
+        if samples < self.min_samples:
+            return PayloadEstimate(
+                False, f'too few quasi-static samples: {samples} in the last {self.window:g} s '
+                f'of sample stamps, need {self.min_samples} ({self.moving} of {self.received} '
+                f'samples since the reset were moving: |qd| > {self.qd_tol:g} or |qdd| > '
+                f'{self.qdd_tol:g}); hold the arm still in each orientation', samples=samples)
+        held = [p for p in poses if p[0] >= 2 and p[2] - p[1] >= self.min_pose_duration]
+        directions = []
+        Y, r = [], []
+        for _, _, _, q, tau in held:
+            Y.append(payload_regressor(model, q))
+            r.append(tau)
+            R, _ = model.frame_placement(q, model.end_effector_frame)
+            directions.append(R.T @ g0 / np.linalg.norm(g0))
+        distinct = _distinct(directions, math.radians(self.orientation_angle))
+        counts = dict(samples=samples, poses=len(held), orientations=distinct)
+        if distinct < self.min_orientations:
+            return PayloadEstimate(
+                False, f'{distinct} distinct end-effector orientations of the '
+                f'{self.min_orientations} needed (among {len(held)} poses held still >= '
+                f'{self.min_pose_duration:g} s; orientations differ when gravity seen from '
+                f'the end effector turns by >= {self.orientation_angle:g} deg, so turning '
+                'about the vertical does not count): tilt the end effector into more '
+                'orientations and hold each', **counts)
+        phi1, cov, rms, condition, weakest = _least_squares(np.vstack(Y), np.concatenate(r))
+        if not condition <= self.max_condition:
+            return PayloadEstimate(
+                False, f'the poses do not determine the fit: condition number '
+                f'{condition:.3g} > {self.max_condition:g} (least determined: {weakest}); '
+                'tilt the end effector further between orientations', condition=condition,
+                **counts)
+        phi = np.concatenate(([m0], m0 * np.asarray(c0))) + phi1
+        m = float(phi[0])
+        m_std = float(math.sqrt(cov[0, 0]))
+        common = dict(added_mass=float(phi1[0]), added_moment=tuple(phi1[1:].tolist()),
+                      residual_rms=rms, condition=condition, mass_std=m_std, **counts)
+        floor = max(MASS_RESOLUTION, 3.0 * m_std) if math.isfinite(m_std) else MASS_RESOLUTION
+        if m < -floor:
+            return PayloadEstimate(
+                False, f'the residual implies a total payload mass of {m:.4g} ± {m_std:.2g} '
+                'kg < 0: the model is heavier than the arm (check the configured payload, '
+                "the URDF's masses and the efforts' sign)", **common)
+        if m <= floor:
+            return PayloadEstimate(
+                True, f'no payload: mass {m:.4g} ± {m_std:.2g} kg is zero within '
+                f'{floor:.2g} kg ({_quality(common)})', mass=0.0, com=(0.0, 0.0, 0.0),
+                com_std=(math.nan,) * 3, **common)
+        c = phi[1:] / m
+        G = np.hstack([-c[:, None] / m, np.eye(3) / m])
+        c_std = np.sqrt(np.maximum(np.diag(G @ cov @ G.T), 0.0))
+        text = (f'payload: mass {m:.4f} kg (± {m_std:.2g}), com [{c[0]:.4f}, {c[1]:.4f}, '
+                f'{c[2]:.4f}] m (± [{c_std[0]:.2g}, {c_std[1]:.2g}, {c_std[2]:.2g}]) in '
+                f'{model.end_effector_frame}, inertia not estimated (zeros); '
+                f'{_quality(common)}')
+        return PayloadEstimate(True, text, mass=m, com=tuple(c.tolist()),
+                               com_std=tuple(c_std.tolist()), **common)
+
+
+def _least_squares(Y, r):
+    """Fit phi1 to r = Y phi1; return (phi1, covariance, RMS, condition, weakest name).
+
+    Columns are scaled by units, the mass column alone and the three m·c
+    columns together, so that a badly excited CoM direction shows in the
+    condition number. The covariance is the residual variance times (Y^T Y)^-1
+    (NaN without degrees of freedom); not computed (NaN) when ill-conditioned.
+    """
+    norms = np.linalg.norm(Y, axis=0)
+    scale = np.array([norms[0]] + [math.sqrt(np.mean(norms[1:] ** 2))] * 3)
+    scale[scale == 0.0] = 1.0
+    U, sigma, Vt = np.linalg.svd(Y / scale, full_matrices=False)
+    condition = math.inf if sigma[-1] == 0.0 else float(sigma[0] / sigma[-1])
+    weakest = PARAMETER_NAMES[int(np.argmax(np.abs(Vt[-1])))]
+    if not condition < math.inf:
+        return np.full(4, np.nan), np.full((4, 4), np.nan), math.nan, condition, weakest
+    phi1 = (Vt.T @ ((U.T @ r) / sigma)) / scale
+    error = r - Y @ phi1
+    dof = r.size - 4
+    variance = float(error @ error) / dof if dof > 0 else math.nan
+    cov = variance * ((Vt.T / sigma ** 2) @ Vt) / np.outer(scale, scale)
+    return phi1, cov, float(np.sqrt(np.mean(error ** 2))), condition, weakest
+
+
+def _quality(values):
+    return (f"fit over {values['poses']} poses ({values['orientations']} distinct "
+            f"orientations, {values['samples']} samples), residual RMS "
+            f"{values['residual_rms']:.3g} N·m, condition {values['condition']:.3g}")
+
+
+def _distinct(directions, angle):
+    """Count directions (unit vectors) differing pairwise by >= angle [rad], greedily."""
+    kept = []
+    limit = math.cos(angle)
+    for d in directions:
+        if all(float(d @ k) < limit for k in kept):
+            kept.append(d)
+    return len(kept)
