@@ -114,16 +114,17 @@ def check_physical_inertia(values: Sequence[float]) -> np.ndarray:
             inequality violated (both beyond :data:`MOMENT_TOLERANCE`).
     """
     tensor = inertia_matrix(values)
+    shown = [float(v) for v in values]
     moments = np.linalg.eigvalsh(tensor)
     slack = MOMENT_TOLERANCE * float(np.abs(moments).sum())
     if moments[0] < -slack:
         raise InvalidParameterError(
-            'payload.inertia', list(values),
+            'payload.inertia', shown,
             'must be positive semi-definite, i.e. principal moments >= 0 (zeros for a '
             f'point mass); principal moments {moments.tolist()}')
     if moments[0] + moments[1] < moments[2] - slack:
         raise InvalidParameterError(
-            'payload.inertia', list(values),
+            'payload.inertia', shown,
             'principal moments must satisfy the triangle inequalities '
             f'(I1 + I2 >= I3; got {moments.tolist()})')
     return tensor
@@ -234,10 +235,19 @@ def _double(x, decimals):
     return text + '0' if text.endswith('.') else text
 
 
+def _significant(x, digits=6):
+    """Format x as a YAML double with ``digits`` significant digits ('4.0e-07', '0.012')."""
+    text = f'{float(x) + 0.0:.{digits}g}'
+    mantissa, _, exponent = text.partition('e')
+    if '.' not in mantissa:
+        mantissa += '.0'
+    return mantissa + ('e' + exponent if exponent else '')
+
+
 def _fields(payload, decimals):
     mass, com, inertia = validate_payload(*payload)
     return (_double(mass, decimals), '[' + ', '.join(_double(c, decimals) for c in com) + ']',
-            '[' + ', '.join(_double(i, decimals + 2) for i in inertia) + ']')
+            '[' + ', '.join(_significant(i) for i in inertia) + ']')
 
 
 def _node(node_name):
@@ -256,7 +266,7 @@ def param_set_snippet(node_name: str, payload, decimals: int = 4) -> str:
     Args:
         node_name: The node's name, with or without namespace ('dynamics_node').
         payload: (mass [kg], com [m], inertia [kg·m^2]), validated.
-        decimals: Decimals of mass and com (inertia gets two more).
+        decimals: Decimals of mass [kg] and com [m]; inertia gets 6 significant digits.
     """
     mass, com, inertia = _fields(payload, decimals)
     node = _node(node_name)

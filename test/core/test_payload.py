@@ -202,6 +202,12 @@ def test_snippets_parse_back_to_the_payload():
     assert parsed == {'payload.mass': 1.2346, 'payload.com': [0.0202, 0.0, 0.08],
                       'payload.inertia': [0.0] * 6}
     assert isinstance(parsed['payload.mass'], float)
-    whole = yaml.safe_load(yaml_snippet('n', (2.0, (0.0, 0.0, 0.1), ZEROS)))
-    assert whole['/n']['ros__parameters']['payload']['mass'] == 2.0
-    assert isinstance(whole['/n']['ros__parameters']['payload']['mass'], float)
+    small = (4e-7, 0.0, -5e-8, 3e-7, 0.0, 2.5e-7)   # a small part's inertia [kg·m^2]
+    whole = yaml.safe_load(yaml_snippet('n', (2.0, (0.0, 0.0, 0.1), small)))
+    values = whole['/n']['ros__parameters']['payload']
+    assert values == {'mass': 2.0, 'com': [0.0, 0.0, 0.1], 'inertia': list(small)}
+    assert all(isinstance(x, float) for x in [values['mass']] + values['inertia'])
+    i = 0.0123456789
+    rounded = yaml.safe_load(yaml_snippet('n', (1.0, COM, (i, 0.0, 0.0, i, 0.0, i))))
+    assert rounded['/n']['ros__parameters']['payload']['inertia'] == \
+        [0.0123457, 0.0, 0.0, 0.0123457, 0.0, 0.0123457]
