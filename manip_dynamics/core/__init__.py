@@ -29,6 +29,9 @@
   :mod:`~manip_dynamics.core.contact`: contact detection with hysteresis;
   :mod:`~manip_dynamics.core.wrench_estimate`: the end-effector wrench from external
   torques by damped least squares, or the directions it cannot see.
+* :mod:`~manip_dynamics.core.payload_estimation`: the payload's mass and CoM fitted to
+  the torque residual of quasi-static samples.
+* :mod:`~manip_dynamics.core.limits`: URDF effort limits, |tau| / limit, payload capacity.
 * :mod:`~manip_dynamics.core.acceleration`: joint accelerations from stamped velocities.
 * :mod:`~manip_dynamics.core.checks`: the identities checked on /diagnostics.
 * :mod:`~manip_dynamics.core.errors`: the one exception family.
