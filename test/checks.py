@@ -231,6 +231,59 @@ def planar_arm_urdf(payload=0.0):
 """
 
 
+# -- small URDFs written element by element: the loading tests break exactly the link
+# or joint they need (a negative mass, a zero axis, an undeclared parent).
+
+
+def inertial(mass=1.5, com='0.2 0 0', inertia=(0.01, 0.0, 0.0, 0.02, 0.0, 0.03)):
+    """Return an <inertial> element (mass [kg], CoM [m], ixx ixy ixz iyy iyz izz [kg·m^2])."""
+    keys = ('ixx', 'ixy', 'ixz', 'iyy', 'iyz', 'izz')
+    entries = ' '.join(f'{k}="{v}"' for k, v in zip(keys, inertia))
+    return (f'<inertial><origin xyz="{com}" rpy="0 0 0"/><mass value="{mass}"/>'
+            f'<inertia {entries}/></inertial>')
+
+
+def link(name, body=''):
+    """Return a <link> element holding ``body`` (e.g. an :func:`inertial`; '' for massless)."""
+    return f'<link name="{name}">{body}</link>'
+
+
+def joint(name, parent, child, kind='revolute', axis='0 0 1', xyz='0 0 0', extra=''):
+    """Return a <joint> element; revolute and prismatic joints get a +-3 limit."""
+    limit = ''
+    if kind in ('revolute', 'prismatic'):
+        limit = '<limit lower="-3" upper="3" effort="10" velocity="2"/>'
+    axis_element = f'<axis xyz="{axis}"/>' if axis is not None else ''
+    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/>'
+            f'<child link="{child}"/><origin xyz="{xyz}" rpy="0 0 0"/>{axis_element}'
+            f'{limit}{extra}</joint>')
+
+
+def robot(*elements, name='test_robot'):
+    """Return a URDF text made of the given elements."""
+    return f'<?xml version="1.0"?>\n<robot name="{name}">\n' + '\n'.join(elements) + \
+        '\n</robot>\n'
+
+
+def chain(n, kind='revolute', tail_fixed=0):
+    """Return a serial chain of ``n`` joints ``j1..jn`` (links l0..ln), then fixed frames.
+
+    Args:
+        n: Number of joints of type ``kind``.
+        kind: Their URDF type.
+        tail_fixed: Number of fixed joints (``f1``...) appended after the chain.
+    """
+    parts = [link('l0')]
+    for i in range(1, n + 1):
+        parts.append(link(f'l{i}', inertial(1.0, '0.05 0 0', (0.01, 0, 0, 0.01, 0, 0.01))))
+        parts.append(joint(f'j{i}', f'l{i - 1}', f'l{i}', kind, xyz='0.1 0 0'))
+    for i in range(1, tail_fixed + 1):
+        parent = f'l{n}' if i == 1 else f't{i - 1}'
+        parts.append(link(f't{i}'))
+        parts.append(joint(f'f{i}', parent, f't{i}', 'fixed', axis=None, xyz='0.01 0 0'))
+    return robot(*parts, name='chain')
+
+
 def random_states(model, count, seed):
     """Draw (q, qd, qdd) states inside a Pinocchio model's position limits (clipped to +-2.5).
 

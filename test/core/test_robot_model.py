@@ -43,6 +43,7 @@ from manip_dynamics.core.errors import UnknownJointError
 from manip_dynamics.core.errors import UnsupportedJointError
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+SO_ARM = ('shoulder_pan', 'shoulder_lift', 'elbow_flex', 'wrist_flex', 'wrist_roll', 'gripper')
 
 
 def panda_urdf():
@@ -89,6 +90,13 @@ def assert_sub_blocks(terms, full, rows, label, potential=True):
     ('panda', PANDA_ARM, 'panda_hand', 'panda_link0'),
     ('ur5', UR5_ARM, 'wrist_3_link', 'world'),
     ('double_pendulum', ('joint1', 'joint2'), 'link2', 'base_link'),
+    ('ur10', UR5_ARM, 'wrist_3_link', 'world'),
+    ('kinova', tuple(f'j2s6s200_joint_{i}' for i in range(1, 7)), 'j2s6s200_link_6', 'base'),
+    ('xarm7', tuple(f'joint{i}' for i in range(1, 8)), 'link_eef', 'world'),
+    ('z1', tuple(f'joint{i}' for i in range(1, 7)) + ('jointGripper',), 'gripperMover',
+     'world'),
+    ('so100', SO_ARM, 'jaw', 'base'),
+    ('so101', SO_ARM, 'moving_jaw_so101_v1_link', 'base_link'),
 ])
 def test_default_arm_chain_of_example_robots(name, joints, ee, base):
     """By default the coordinates are the arm joints, the tip link is the end-effector."""
@@ -235,15 +243,18 @@ def test_locked_base_joint_equals_full_model_up_to_constant_potential():
 
 
 def test_locked_fingers_open():
-    """Fingers locked open change the hand's inertia as the 9-joint model says."""
+    """Fingers locked open change the hand's inertia as the 9-joint model says.
+
+    panda_finger_joint2 mimics panda_finger_joint1, so both fingers open.
+    """
     full_model = example_robot('panda')[0]
     model = DynamicsModel.from_robot_name(
         'panda', locked_joint_positions={'panda_finger_joint1': 0.04})
     q = np.array([0.5, -0.2, 0.3, -1.8, 0.9, 1.2, 2.1])
     qd = np.linspace(1.0, -1.0, 7)
-    full = pin_terms(full_model, np.concatenate([q, [0.04, 0.0]]),
+    full = pin_terms(full_model, np.concatenate([q, [0.04, 0.04]]),
                      np.concatenate([qd, [0.0, 0.0]]), np.zeros(9), 'panda_hand')
-    assert_sub_blocks(model.compute(q, qd), full, list(range(7)), 'left finger open')
+    assert_sub_blocks(model.compute(q, qd), full, list(range(7)), 'fingers open')
     closed = DynamicsModel.from_robot_name('panda')
     assert np.abs(closed.inertia(q) - model.inertia(q)).max() > 1e-5
 
@@ -490,10 +501,10 @@ def test_invalid_locked_joint_positions_raise(locked, error, expected):
     ('   ', 'empty URDF'),
     ('<robot name="r"/>', 'URDF has no <link>'),
     ('<robot name="r"><link name="a"/><link name="b"/></robot>',
-     "one root link, found roots ['a', 'b']"),
+     "one root link (a link that is no joint's child), found 2 root links 'a', 'b'"),
     ('<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="revolute">'
      '<parent link="a"/><child link="b"/><axis xyz="0 0 1"/></joint></robot>',
-     'Pinocchio rejected the URDF'),
+     "joint 'j': a revolute joint needs <limit lower upper effort velocity>"),
 ])
 def test_urdf_that_does_not_parse_raises(urdf, reason):
     """Garbage, non-robot XML and broken URDFs raise ModelLoadError saying why."""
@@ -506,10 +517,11 @@ def test_urdf_that_does_not_parse_raises(urdf, reason):
 
 def test_missing_urdf_file_raises(tmp_path):
     """A path that is no file (missing, or a directory) raises ModelLoadError naming it."""
-    for path in (tmp_path / 'missing.urdf', tmp_path):
+    for path, reason in ((tmp_path / 'missing.urdf', 'no such file'),
+                         (tmp_path, 'is a directory, not a URDF file')):
         with pytest.raises(ModelLoadError) as info:
             DynamicsModel.from_urdf_file(path)
-        assert str(info.value) == f"cannot load robot model from urdf file '{path}': no such file"
+        assert str(info.value) == f"cannot load robot model from urdf file '{path}': {reason}"
 
 
 def test_unknown_example_robot_raises():
