@@ -41,3 +41,27 @@ def model_checks(model, q, qd, eps=1e-6):
         'b_positive_definite': bool(eigenvalues[0] > 0.0),
         'skew_residual': float(np.abs(N + N.T).max() / (1.0 + np.abs(C).max())),
     }
+
+
+def is_positive_definite(B, rtol=1e-12):
+    """Say whether B is numerically positive definite (a Cholesky factor exists).
+
+    Cheap enough per state (one Cholesky factorization, about 3 µs for 7
+    joints): a False means forward dynamics, Lambda and anything else that
+    solves with B is meaningless at this state.
+
+    Args:
+        B: Symmetric matrix, e.g. B(q) [kg·m^2] (only its lower triangle is read).
+        rtol: Every Cholesky pivot squared must exceed rtol times the largest
+            diagonal entry of B.
+
+    Returns:
+        False for a singular, indefinite or non-finite B.
+    """
+    try:
+        L = np.linalg.cholesky(B)
+    except np.linalg.LinAlgError:
+        return False
+    pivots = np.diagonal(L)
+    scale = float(np.max(np.diagonal(B)))
+    return bool(np.isfinite(pivots).all() and float(np.min(pivots)) ** 2 > rtol * scale)
