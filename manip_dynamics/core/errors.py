@@ -135,3 +135,76 @@ class SampleError(DynamicsError):
 
 class ConfigurationError(DynamicsError):
     """The node's parameters do not describe a usable configuration."""
+
+
+class UrdfError(ModelLoadError):
+    """One link or joint of a URDF is malformed (a non-finite number, a negative mass...).
+
+    Attributes:
+        kind: ``'link'`` or ``'joint'``.
+        name: The offending link or joint.
+    """
+
+    def __init__(self, source, kind, name, reason):
+        self.kind = kind
+        self.name = name
+        super().__init__(source, f"{kind} '{name}': {reason}")
+
+
+class ModelTooLargeError(ModelLoadError):
+    """A robot description exceeds one of the documented size limits.
+
+    Attributes:
+        what: What was counted (``'bytes of URDF text'``, ``'joints'``, ...).
+        found: The size found.
+        limit: The largest size accepted.
+    """
+
+    def __init__(self, source, what, found, limit, constant, hint=''):
+        self.what = what
+        self.found = found
+        self.limit = limit
+        text = (f'{found} {what}, more than the limit of {limit} '
+                f'(manip_dynamics.core.robot_model.{constant})')
+        super().__init__(source, text + (f'; {hint}' if hint else ''))
+
+
+class SingularInertiaError(ModelLoadError):
+    """The chosen joints' B(q) is singular at every q: some joint moves no inertia.
+
+    Attributes:
+        joints: The joints along B's null direction.
+        links: The massless links those joints move.
+    """
+
+    def __init__(self, source, joints, links, reason):
+        self.joints = list(joints)
+        self.links = list(links)
+        super().__init__(source, reason)
+
+
+class MimicJointError(InvalidParameterError):
+    """A mimic joint would have to follow a joint chosen as coordinate, or is chosen itself.
+
+    Attributes:
+        mimic: The mimic joint.
+        master: The joint it mimics.
+    """
+
+    def __init__(self, mimic, master, joints, expected):
+        self.mimic = mimic
+        self.master = master
+        super().__init__('joints', list(joints), expected)
+
+
+class AmbiguousChainError(InvalidParameterError):
+    """No joints were chosen and the robot's tree branches into several arm chains.
+
+    Attributes:
+        chains: (joints, from link, to link) of each serial chain of the tree.
+    """
+
+    def __init__(self, source, chains, expected):
+        self.source = source
+        self.chains = list(chains)
+        super().__init__('joints', [], expected)
