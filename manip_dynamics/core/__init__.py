@@ -15,7 +15,10 @@
 """The maths of manip_dynamics, free of ROS: it imports only numpy and Pinocchio.
 
 * :mod:`~manip_dynamics.core.robot_model`: URDF / example-robot-data loading, joint
-  selection (the reduced model), the default arm chain.
+  selection (the reduced model), the default arm chain, the size limits.
+* :mod:`~manip_dynamics.core.urdf_tree`: the URDF's link/joint tree, checked before
+  Pinocchio sees it; :mod:`~manip_dynamics.core.structure`: the structural checks at load
+  (mimic joints, a singular B, the end effector).
 * :mod:`~manip_dynamics.core.model`: :class:`DynamicsModel`, one loaded robot with its
   chosen joints, gravity, armature and payload.
 * :mod:`~manip_dynamics.core.terms`: the terms of the seed's equation of motion for one

@@ -81,30 +81,24 @@ class DynamicsModel:
     def __init__(self, urdf, source='robot_description', joints=None,
                  locked_joint_positions=None, gravity=DEFAULT_GRAVITY, armature=None,
                  end_effector_frame=None):
-        full = robot_model.build_model(urdf, source)
-        chain, tip = robot_model.default_arm_chain(urdf)
-        root, _ = robot_model.parse_urdf_tree(urdf)
-        if joints is None or len(joints) == 0:
-            joints = chain
-            if not joints:
-                raise InvalidParameterError('joints', [], f'{source} has no movable joint')
-        joints = [str(j) for j in joints]
-        self._model = robot_model.reduce_model(full, joints, locked_joint_positions)
-        self._data = self._model.createData()
-        self._joints = tuple(joints)
+        robot = robot_model.load_robot(urdf, source, joints, locked_joint_positions,
+                                       end_effector_frame, armature)
+        joints = robot.joints
+        self._model = robot.model
+        self._data = robot.data
+        self._joints = joints
         self._n = len(joints)
         self.source = source
         self.urdf = urdf
-        self._base_frame = root
+        self._base_frame = robot.base_frame
         self._frames = {f.name: i for i, f in enumerate(self._model.frames)}
-        self._ee_frame = self._resolve_frame(end_effector_frame or tip, 'end_effector_frame')
-        self._ee_name = self._model.frames[self._ee_frame].name
+        self._ee_frame = robot.end_effector_frame_id
+        self._ee_name = robot.end_effector_frame
         self._base_aligned = frozenset(
             i for i, f in enumerate(self._model.frames)
             if f.parentJoint == 0 and np.allclose(f.placement.rotation, np.eye(3)))
         self.coordinates = JointCoordinates(self._model, joints)
         self.gravity = gravity
-        self.armature = np.zeros(self._n) if armature is None else armature
         ee = self._model.frames[self._ee_frame]
         self._payload_joint = ee.parentJoint
         self._payload_placement = ee.placement
