@@ -16,9 +16,10 @@
 """The link/joint tree of a URDF, read and checked before Pinocchio sees it.
 
 Pinocchio's URDF parser (urdfdom) prints a malformed ``<inertial>`` to stderr
-and then drops it, so a link with ``mass value="nan"`` silently weighs
-nothing; a negative mass or a zero-length ``<axis>`` is accepted and makes B
-indefinite or singular. :func:`parse_urdf_tree` refuses these first, with a
+and keeps what it read before the fault: a link with ``mass value="nan"``
+silently weighs nothing, one with a bad ``<inertia>`` becomes a point mass. A
+negative mass or a zero-length ``<axis>`` is accepted and makes B indefinite
+or singular. :func:`parse_urdf_tree` refuses these first, with a
 :class:`~manip_dynamics.core.errors.UrdfError` naming the link or joint:
 
 * every number (origins, axes, limits, mimic factors, masses, inertias) must
@@ -29,6 +30,10 @@ indefinite or singular. :func:`parse_urdf_tree` refuses these first, with a
   1 mg antenna on its base, where it enters no term (checked at load). The
   triangle inequality of principal moments is not required (the Allegro
   hand and the PR2 violate it);
+* a joint has a known type; revolute and prismatic joints have a ``<limit>``
+  with effort and velocity (urdfdom's rule); a ``<mimic>`` names another
+  movable joint that is no mimic joint itself (one on a fixed joint, as in
+  TALOS's URDF, is ignored);
 * link and joint names are unique, every joint names declared links, a link
   has at most one parent joint, and the links form one tree (one root).
 
@@ -70,9 +75,6 @@ class Mimic:
         self.master = master
         self.multiplier = multiplier
         self.offset = offset
-
-    def __repr__(self):
-        return f'{self.multiplier:g} * q_{self.master} + {self.offset:g}'
 
 
 class UrdfTree:
