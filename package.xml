@@ -20,6 +20,11 @@
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>example-robot-data</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ros2launch</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>ament_flake8</test_depend>

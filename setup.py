@@ -29,6 +29,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     # ROS packages and Pinocchio come from apt on a ROS 2 install and from
     # requirements.txt on the pip path; they are deliberately not listed here.

@@ -31,7 +31,14 @@ It also publishes geometry_msgs/WrenchStamped on ``<node>/external_wrench``
 (``--node``, default ``dynamics_node``, i.e. ``/dynamics_node/external_wrench``
 in the root namespace): :data:`~manip_dynamics.tools.trajectory.SAMPLE_WRENCH` in the
 model's base frame for ``--wrench-on`` seconds, then zeros for
-``--wrench-off`` seconds, and so on. Example::
+``--wrench-off`` seconds, and so on.
+
+With ``--reference-acceleration`` it also publishes the trajectory's analytic
+qdd on ``<node>/reference_acceleration`` (trajectory_msgs/JointTrajectory,
+one point whose ``accelerations`` are qdd, ``joint_names`` the joints), each
+just before the joint state of the same sample, so that a dynamics_node with
+``acceleration_source: topic`` computes B qdd with the exact acceleration.
+Example::
 
     demo_joint_states --robot ur5 --rate 1000 --ros-args -r __ns:=/right
 """
@@ -51,6 +58,8 @@ from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectoryPoint
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.model import DynamicsModel
@@ -87,15 +96,22 @@ class DemoJointStates(Node):
             no wrench messages at all.
         wrench_on: Seconds on per cycle [s].
         wrench_off: Seconds off per cycle [s].
+        reference: Also publish qdd on ``<node>/reference_acceleration``.
     """
 
     def __init__(self, model, rate=500.0, node='dynamics_node', wrench=SAMPLE_WRENCH,
-                 wrench_on=2.0, wrench_off=2.0, **kwargs):
+                 wrench_on=2.0, wrench_off=2.0, reference=False, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         self._trajectory = SinusoidTrajectory.from_model(model)
         self._msg = JointState()
         self._msg.name = list(model.joint_names)
         self._states = self.create_publisher(JointState, 'joint_states', QOS)
+        self._references = None
+        if reference:
+            self._reference_msg = JointTrajectory(joint_names=list(model.joint_names),
+                                                  points=[JointTrajectoryPoint()])
+            self._references = self.create_publisher(
+                JointTrajectory, f'{node.rstrip("/")}/reference_acceleration', QOS)
         self._period_ns = max(1, int(round(1e9 / rate)))
         self._rate = 1e9 / self._period_ns
         self._start_ns = self.get_clock().now().nanoseconds
@@ -119,6 +135,8 @@ class DemoJointStates(Node):
             values = ', '.join(f'{v:g}' for v in self._h)
             text = (f'wrench [{values}] in {model.base_frame} on '
                     f'{self._wrenches.topic_name}, {wrench_on:g} s on / {wrench_off:g} s off')
+        if self._references is not None:
+            text += f'; qdd on {self._references.topic_name}'
         self.get_logger().info(
             f'publishing {model.n} joints of {model.source} on {self._states.topic_name} at '
             f'{self._rate:g} Hz; {text}')
@@ -141,9 +159,16 @@ class DemoJointStates(Node):
 
     def _publish_sample(self, k):
         offset = k * self._period_ns
-        q, qd, _ = self._trajectory.sample(offset * 1e-9)
+        q, qd, qdd = self._trajectory.sample(offset * 1e-9)
+        sample_stamp = stamp(self._start_ns + offset)
+        if self._references is not None:
+            # Before the state: the node uses the latest reference for each state.
+            reference = self._reference_msg
+            reference.header.stamp = sample_stamp
+            reference.points[0].accelerations = array('d', qdd.tobytes())
+            self._references.publish(reference)
         msg = self._msg
-        msg.header.stamp = stamp(self._start_ns + offset)
+        msg.header.stamp = sample_stamp
         msg.position = array('d', q.tobytes())
         msg.velocity = array('d', qd.tobytes())
         self._states.publish(msg)
@@ -189,6 +214,9 @@ def parse_args(argv):
     parser.add_argument('--no-wrench', action='store_true', help='publish no wrench')
     parser.add_argument('--wrench-on', type=float, default=2.0, help='seconds on (2)')
     parser.add_argument('--wrench-off', type=float, default=2.0, help='seconds off (2)')
+    parser.add_argument('--reference-acceleration', action='store_true',
+                        help='also publish the analytic qdd on <node>/reference_acceleration '
+                        '(for acceleration_source: topic)')
     parser.add_argument('--duration', type=float, help='stop after this many seconds')
     args = parser.parse_args(argv)
     if not args.rate > 0.0:
@@ -225,7 +253,8 @@ def _run(argv, model, options):
     def make():
         return DemoJointStates(model, options.rate, options.node,
                                None if options.no_wrench else options.wrench,
-                               options.wrench_on, options.wrench_off)
+                               options.wrench_on, options.wrench_off,
+                               options.reference_acceleration)
 
     def run(node):
         if options.duration is None:

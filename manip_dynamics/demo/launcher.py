@@ -17,21 +17,27 @@
 
 What ``make run`` starts. Three child processes, with this Python:
 
-1. ``dynamics_node --ros-args --params-file <robot>.yaml``, the file taken from
-   the source tree's ``config/``, else from the package's share directory
-   (found through the ament index after sourcing a colcon install, or under
-   this Python's prefix after a pip install);
+1. ``dynamics_node --ros-args --params-file <file>``, the file being
+   ``demo_<robot>.yaml`` (every term of tau non-zero: friction set,
+   ``acceleration_source: topic``), else ``<robot>.yaml`` (always with
+   ``--plain-config``), taken from the source tree's ``config/``, else from the
+   package's share directory (found through the ament index after sourcing a
+   colcon install, or under this Python's prefix after a pip install);
 2. ``demo_joint_states`` on the model that file names (robot_model,
-   urdf_path or robot_description, and joints), at ``--rate`` Hz;
-3. ``dynamics_live_view``, printing to this process's standard output.
+   urdf_path or robot_description, and joints), at ``--rate`` Hz, also
+   publishing its analytic accelerations on ``dynamics_node/reference_acceleration``
+   when the node's acceleration_source is ``topic``;
+3. ``dynamics_live_view``, printing to this process's standard output (a
+   table redrawn in place on a terminal, plain blocks otherwise).
 
 With ``--namespace NS`` all three run in /NS (the parameters are then keyed
-by /NS/dynamics_node). Ctrl-C or SIGTERM stops them in order, source, view,
-node, each with SIGTERM, and exits 0 once every one has stopped cleanly.
-If one of them exits by itself, the others are stopped and the exit code
-is 1. The children are in sessions of their own, so a terminal's Ctrl-C
-reaches them once, through this process, and they get SIGTERM should this
-process die. Example::
+by /NS/dynamics_node, so a file keyed ``dynamics_node:`` applies too).
+Ctrl-C or SIGTERM stops them in order, source, view, node, each with
+SIGTERM, and exits 0 once every one has stopped cleanly. If one of them
+exits by itself, the others are stopped, the one that exited is named and
+the exit code is 1. The children are in sessions of their own, so a
+terminal's Ctrl-C reaches them once, through this process, and they get
+SIGTERM should this process die. Example::
 
     dynamics_demo --robot ur5 --rate 1000
 """
@@ -57,6 +63,11 @@ STOP_TIMEOUT = 10.0
 #: the signal itself when it came before the child had set rclpy up.
 CLEAN_EXITS = (0, -signal.SIGTERM)
 PR_SET_PDEATHSIG = 1
+#: Prefix of the config files made for the demo.
+DEMO_PREFIX = 'demo_'
+#: Show the cursor and reset the attributes: the view's own clean-up, repeated in case it
+#: was killed before it could restore the terminal.
+TERMINAL_RESET = '\x1b[0m\x1b[?25h'
 
 
 class LaunchError(RuntimeError):
@@ -76,16 +87,25 @@ def config_directories():
     yield os.path.join(sys.prefix, 'share', PACKAGE, 'config')
 
 
-def find_config(robot):
-    """Return the path of <robot>.yaml; raise LaunchError naming where it looked."""
+def find_config(robot, demo=True):
+    """Return the path of the config to serve for ``robot``; raise LaunchError if none.
+
+    Args:
+        robot: Name of the robot: ``<robot>.yaml`` (``demo_<robot>.yaml`` first
+            with ``demo``) in the first directory of :func:`config_directories`
+            holding one.
+        demo: Prefer the demo config, which sets every term of tau.
+    """
+    names = ([f'{DEMO_PREFIX}{robot}.yaml'] if demo else []) + [f'{robot}.yaml']
     searched = []
     for directory in config_directories():
-        path = os.path.join(directory, f'{robot}.yaml')
-        if os.path.isfile(path):
-            return path
+        for name in names:
+            path = os.path.join(directory, name)
+            if os.path.isfile(path):
+                return path
         searched.append(directory)
-    available = sorted({os.path.splitext(f)[0] for d in searched if os.path.isdir(d)
-                        for f in os.listdir(d) if f.endswith('.yaml')})
+    available = sorted({os.path.splitext(f)[0].removeprefix(DEMO_PREFIX) for d in searched
+                        if os.path.isdir(d) for f in os.listdir(d) if f.endswith('.yaml')})
     raise LaunchError(f'no config for robot {robot!r} in {", ".join(searched)}'
                       + (f'; available: {", ".join(available)}' if available else ''))
 
@@ -102,8 +122,16 @@ def node_parameters(config):
     raise LaunchError(f'{config}: no {NODE_NAME}: ros__parameters: section')
 
 
-def source_options(parameters, directory):
-    """Return demo_joint_states options naming the model the node will serve."""
+def source_options(parameters, directory, acceleration_source=None):
+    """Return demo_joint_states options naming the model the node will serve.
+
+    Args:
+        parameters: The node's ros__parameters.
+        directory: Where a robot_description may be written as a file.
+        acceleration_source: The node's acceleration_source if overridden
+            (else the one of ``parameters``); ``topic`` makes the source
+            publish its reference accelerations.
+    """
     options = []
     if parameters.get('robot_description'):
         path = os.path.join(directory, 'robot_description.urdf')
@@ -119,6 +147,8 @@ def source_options(parameters, directory):
         options += ['--robot', parameters.get('robot_model') or 'panda']
     if parameters.get('joints'):
         options += ['--joints'] + [str(j) for j in parameters['joints']]
+    if (acceleration_source or parameters.get('acceleration_source')) == 'topic':
+        options.append('--reference-acceleration')
     return options
 
 
@@ -167,7 +197,11 @@ def parse_args(argv):
     parser = argparse.ArgumentParser(
         prog='dynamics_demo', description=__doc__.split('\n')[0].split(': ', 1)[1])
     parser.add_argument('--robot', default='panda',
-                        help='config/<robot>.yaml to serve: panda or ur5 (default panda)')
+                        help='config/demo_<robot>.yaml (else <robot>.yaml) to serve: panda or '
+                        'ur5 (default panda)')
+    parser.add_argument('--plain-config', action='store_true',
+                        help='serve config/<robot>.yaml, the starting point for real robots '
+                        '(no friction, acceleration_source zero), not the demo one')
     parser.add_argument('--config', help='a --params-file to serve instead of the robot one')
     parser.add_argument('--namespace', default='', help='run all three in this namespace')
     parser.add_argument('--rate', type=float, default=500.0,
@@ -181,7 +215,7 @@ def parse_args(argv):
 
 def start(args, directory, children):
     """Start node, view and source, appending each to ``children`` as it starts."""
-    config = args.config or find_config(args.robot)
+    config = args.config or find_config(args.robot, demo=not args.plain_config)
     parameters = node_parameters(config)
     namespace = args.namespace.strip('/')
     ros_args = ['--ros-args'] + (['-r', f'__ns:=/{namespace}'] if namespace else [])
@@ -196,7 +230,7 @@ def start(args, directory, children):
     node_args = ros_args + ['--params-file', params_file]
     if args.acceleration_source:
         node_args += ['-p', f'acceleration_source:={args.acceleration_source}']
-    source_args = source_options(parameters, directory)
+    source_args = source_options(parameters, directory, args.acceleration_source)
     children.append(Child(NODE_NAME, f'{PACKAGE}.node.dynamics_node', node_args))
     children.append(Child('dynamics_live_view', f'{PACKAGE}.demo.live_view',
                           ['--refresh', str(args.refresh), '--node', NODE_NAME] + ros_args))
@@ -206,15 +240,23 @@ def start(args, directory, children):
 
 
 def supervise(children, stop):
-    """Wait for a signal (return 0) or a child exiting by itself (return 1)."""
+    """Wait for a signal (return None) or a child exiting by itself (return that child)."""
     while not stop:
         for child in children:
-            code = child.proc.poll()
-            if code is not None:
-                say(f'{child.name} exited by itself with code {code}; stopping the others')
-                return 1
+            if child.proc.poll() is not None:
+                return child
         time.sleep(0.1)
-    return 0
+    return None
+
+
+def restore_terminal():
+    """Show the cursor and reset the attributes if this process's output is a terminal."""
+    try:
+        if sys.stdout.isatty():
+            sys.stdout.write(TERMINAL_RESET)
+            sys.stdout.flush()
+    except (OSError, ValueError):
+        pass  # stdout closed: nothing to restore
 
 
 def main(argv=None):
@@ -236,12 +278,18 @@ def main(argv=None):
                 for child in reversed(children):
                     child.stop()
                 return 2
-            code = supervise(children, stop)
+            exited = supervise(children, stop)
             # Source first: with its input gone the node is idle when it is stopped.
-            clean = all([child.stop() for child in reversed(children)])
-            if code == 0 and clean:
+            clean = all([child.stop() for child in reversed(children) if child is not exited])
+            restore_terminal()
+            if exited is not None:
+                # Said once the view is gone: its next redraw would have wiped the line.
+                say(f'{exited.name} exited by itself with code {exited.proc.returncode}; '
+                    'stopped the others')
+                return 1
+            if clean:
                 say('stopped')
-            return code if clean else 1
+            return 0 if clean else 1
     finally:
         for child in children:
             if child.proc.poll() is None:

@@ -25,9 +25,17 @@ last ``--window`` seconds, i.e. the input rate it keeps up with) and its
 latency, now - header.stamp of ``~/torques`` (meaningful when the source
 stamps joint states with the current time, as demo_joint_states does).
 
-On a terminal the table is redrawn in place (ANSI home + clear); otherwise,
-e.g. piped to a file, each refresh prints a plain block followed by a blank
-line. Example::
+When the node publishes them (only for joint states that carry efforts),
+``<node>/estimated_external_torques`` (sensor_msgs/JointState) adds a last
+column ``est. ext``, the estimate tau_ext of the same sample, and
+``<node>/contact`` (std_msgs/Bool) adds ``contact yes|no`` to the head line,
+with its age once that is more than the window.
+
+On a terminal the table is redrawn in place (see
+:class:`~manip_dynamics.demo.screen.InPlaceScreen`: cursor home and erase,
+never taller than the terminal), and SIGINT/SIGTERM leave the terminal with
+the cursor shown and attributes reset; otherwise, e.g. piped to a file, each
+refresh prints a plain block followed by a blank line. Example::
 
     dynamics_live_view --node /right/dynamics_node --refresh 2
 """
@@ -45,8 +53,10 @@ from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 from std_msgs.msg import Float64MultiArray
 
+from manip_dynamics.demo.screen import open_screen
 from manip_dynamics.demo.spinning import run_node
 
 NODE_NAME = 'dynamics_live_view'
@@ -56,13 +66,15 @@ TERM_TOPICS = (('gravity_torques', 'g'), ('coriolis_torques', 'C qd'),
 #: Columns of the table: (title, unit).
 COLUMNS = (('q', '[rad]'), ('qd', '[rad/s]'), ('g', '[N·m]'), ('C qd', '[N·m]'),
            ('friction', '[N·m]'), ('J^T h_e', '[N·m]'), ('B qdd', '[N·m]'), ('tau', '[N·m]'))
+#: The column of ~/estimated_external_torques, shown while the node publishes it.
+ESTIMATE_COLUMN = ('est. ext', '[N·m]')
+ESTIMATE = 'estimate'
 #: Samples kept while waiting for all of their terms to arrive.
 PENDING = 32
 #: A latency beyond this says the stamps are not the current time [s].
 PLAUSIBLE_LATENCY = 60.0
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                  reliability=ReliabilityPolicy.RELIABLE)
-CLEAR = '\x1b[H\x1b[J'
 
 
 def stamp_ns(msg):
@@ -70,11 +82,11 @@ def stamp_ns(msg):
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
-def format_table(names, rows, width=11):
-    """Return the joint table: names and one row of :data:`COLUMNS` values per joint."""
+def format_table(names, rows, width=11, columns=COLUMNS):
+    """Return the joint table: names and one row of ``columns`` values per joint."""
     name_width = max([len('joint')] + [len(n) for n in names]) + 2
-    lines = ['joint'.ljust(name_width) + ''.join(t.rjust(width) for t, _ in COLUMNS),
-             ''.ljust(name_width) + ''.join(u.rjust(width) for _, u in COLUMNS)]
+    lines = ['joint'.ljust(name_width) + ''.join(t.rjust(width) for t, _ in columns),
+             ''.ljust(name_width) + ''.join(u.rjust(width) for _, u in columns)]
     for name, row in zip(names, rows):
         lines.append(name.ljust(name_width) + ''.join(f'{v:{width}.3f}' for v in row))
     return lines
@@ -88,20 +100,23 @@ class LiveView(Node):
         refresh: Tables per second [Hz].
         window: Span of the rate and latency statistics [s].
         count: Stop (rclpy shutdown) after this many tables with data; 0: never.
-        stream: Where to print (default sys.stdout).
+        stream: Where to print (default sys.stdout): a terminal gets the table
+            redrawn in place, anything else plain blocks.
     """
 
     def __init__(self, node='dynamics_node', refresh=4.0, window=1.0, count=0, stream=None,
                  **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._stream = stream or sys.stdout
-        self._tty = self._stream.isatty()
+        #: Where the frames go; :meth:`screen.close` restores a terminal.
+        self.screen = open_screen(stream or sys.stdout)
         self._window = window
         self._count = count
         self._printed = 0
         self._samples = OrderedDict()
         self._arrivals = deque()
         self._energy = None
+        self._contact = None
+        self._last_estimate = None
         prefix = node.rstrip('/')
         self._torques = self.create_subscription(JointState, f'{prefix}/torques',
                                                  self._on_torques, QOS)
@@ -110,6 +125,9 @@ class LiveView(Node):
             self.create_subscription(JointState, f'{prefix}/{topic}',
                                      lambda msg, column=column: self._store(column, msg), QOS)
         self.create_subscription(Float64MultiArray, f'{prefix}/energy', self._on_energy, QOS)
+        self.create_subscription(JointState, f'{prefix}/estimated_external_torques',
+                                 self._on_estimate, QOS)
+        self.create_subscription(Bool, f'{prefix}/contact', self._on_contact, QOS)
         self.create_timer(1.0 / refresh, self._render)
 
     def _store(self, column, msg):
@@ -129,6 +147,13 @@ class LiveView(Node):
     def _on_energy(self, msg):
         self._energy = msg
 
+    def _on_estimate(self, msg):
+        self._last_estimate = time.monotonic()
+        self._store(ESTIMATE, msg)
+
+    def _on_contact(self, msg):
+        self._contact = (bool(msg.data), time.monotonic())
+
     def statistics(self):
         """Return (rate [Hz], mean latency [s], max latency [s]) over the window."""
         now = time.monotonic()
@@ -141,15 +166,24 @@ class LiveView(Node):
         return len(arrivals) / self._window, float(latency.mean()), float(latency.max())
 
     def newest_complete(self):
-        """Return the newest sample whose tau and every term arrived, or None."""
-        needed = ['tau'] + [column for _, column in TERM_TOPICS]
-        for entry in reversed(self._samples.values()):
-            if all(column in entry for column in needed):
-                return entry
-        return None
+        """Return the newest sample whose tau and every term arrived, or None.
 
-    def block(self):
-        """Return the text of one refresh (no trailing newline)."""
+        While the node publishes estimates (one arrived within the window), a
+        complete sample that has its estimate too is preferred, so that the
+        column does not flicker while the newest sample's estimate is on its way.
+        """
+        needed = ['tau'] + [column for _, column in TERM_TOPICS]
+        complete = [entry for entry in reversed(self._samples.values())
+                    if all(column in entry for column in needed)]
+        if self._last_estimate is not None and \
+                time.monotonic() - self._last_estimate < self._window:
+            for entry in complete:
+                if ESTIMATE in entry:
+                    return entry
+        return complete[0] if complete else None
+
+    def head(self):
+        """Return the head line: node, input rate, latency, energy and contact."""
         rate, mean, worst = self.statistics()
         head = f'{NODE_NAME}: {self.watched}  input {rate:.1f} Hz'
         if mean is None:
@@ -161,25 +195,43 @@ class LiveView(Node):
         if self._energy is not None and len(self._energy.data) >= 2:
             energy = self._energy.data
             head += f'  T {energy[0]:.3f} J  U {energy[1]:.3f} J'
+        if self._contact is not None:
+            flag, since = self._contact
+            head += '  contact ' + ('yes' if flag else 'no')
+            age = time.monotonic() - since
+            if age > self._window:
+                head += f' ({age:.1f} s ago)'
+        return head
+
+    def lines(self):
+        """Return (the lines of one refresh, whether they hold a table)."""
+        head = self.head()
         sample = self.newest_complete()
         if sample is None:
-            return (f'{head}\nwaiting for {self._torques.topic_name} and its terms '
-                    '(is dynamics_node running and joint_states published?)')
+            return [head, f'waiting for {self._torques.topic_name} and its terms (is '
+                    'dynamics_node running and joint_states published?)'], False
         tau = sample['tau']
         terms = {column: np.asarray(sample[column].effort) for _, column in TERM_TOPICS}
         effort = np.asarray(tau.effort)
         inertial = effort - sum(terms.values())
         columns = [np.asarray(tau.position), np.asarray(tau.velocity), terms['g'],
                    terms['C qd'], terms['friction'], terms['J^T h_e'], inertial, effort]
+        titles = COLUMNS
+        estimate = sample.get(ESTIMATE)
+        if estimate is not None and list(estimate.name) == list(tau.name):
+            columns.append(np.asarray(estimate.effort))
+            titles = COLUMNS + (ESTIMATE_COLUMN,)
         rows = np.column_stack(columns)
-        return '\n'.join([head] + format_table(list(tau.name), rows))
+        return [head] + format_table(list(tau.name), rows, columns=titles), True
+
+    def block(self):
+        """Return the text of one refresh (no trailing newline)."""
+        return '\n'.join(self.lines()[0])
 
     def _render(self):
-        text = self.block()
-        has_data = not text.split('\n', 2)[1].startswith('waiting')
+        lines, has_data = self.lines()
         try:
-            self._stream.write(CLEAR + text + '\n' if self._tty else text + '\n\n')
-            self._stream.flush()
+            self.screen.draw(lines)
         except BrokenPipeError:
             self.context.try_shutdown()
             return
@@ -220,8 +272,16 @@ def main(args=None):
 
 
 def _run(argv, options):
-    return run_node(argv, lambda: LiveView(options.node, options.refresh, options.window,
-                                           options.count))
+    made = []
+
+    def make():
+        made.append(LiveView(options.node, options.refresh, options.window, options.count))
+        return made[-1]
+    try:
+        return run_node(argv, make)
+    finally:
+        for view in made:
+            view.screen.close()
 
 
 if __name__ == '__main__':
