@@ -20,25 +20,43 @@ repository into a temporary directory must identify the package as
 ``ros.ament_python`` (a package.xml that catkin_pkg rejects silently makes
 it a plain Python package, without the ament index marker), install every
 console script under lib/manip_dynamics with the marker, package.xml and
-the configs, and the executable that ``ros2 run manip_dynamics
-dynamics_node`` resolves through the ament index once install/setup.sh is
-sourced must serve ~/torques over DDS, importing the package from the
-install tree rather than from this source tree.
+the configs and the launch files, and the executable that ``ros2 run
+manip_dynamics dynamics_node`` resolves through the ament index once
+install/setup.sh is sourced must serve ~/torques over DDS, importing the
+package from the install tree rather than from this source tree.
+
+The installed launch files are resolved with the stand-in launch API of
+:mod:`launch_model` against the install tree: every executable and config
+file they name exists there, and the command dynamics.launch.py builds for
+``robot:=demo_panda namespace:=<ns> use_robot_description_topic:=true`` runs
+and serves in that namespace with the file's friction and acceleration
+source and the URDF from the robot_description topic.
 """
 
 import glob
 import os
+import re
 import signal
 import subprocess
 import sys
 
+import launch_model  # test/launch_model.py
 import numpy as np
 import pytest
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectoryPoint
 import yaml
 
 from checks import assert_allclose
 from manip_dynamics import DynamicsModel
+from manip_dynamics.core.friction import Friction
+from manip_dynamics.core.robot_model import urdf_path_from_robot_name
+from manip_dynamics.demo.launcher import node_parameters
 from ros_harness import Probe
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -145,6 +163,10 @@ def test_install_layout(built):
     configs = sorted(os.path.basename(p) for p in glob.glob(pattern))
     installed = sorted(os.listdir(prefix / 'share' / PACKAGE / 'config'))
     assert configs and installed == configs
+    pattern = os.path.join(REPO, 'launch', '*.launch.py')
+    launch_files = sorted(os.path.basename(p) for p in glob.glob(pattern))
+    installed = sorted(os.listdir(prefix / 'share' / PACKAGE / 'launch'))
+    assert launch_files == ['demo.launch.py', 'dynamics.launch.py'] and installed == launch_files
     assert glob.glob(str(prefix / 'lib' / 'python3*' / 'site-packages' / PACKAGE / 'demo'
                          / 'launcher.py')), 'the demo subpackage is not installed'
 
@@ -178,12 +200,11 @@ def test_ros2_run_path_serves_torques(built, tmp_path):
     assert os.access(executable, os.X_OK)
 
     ns = f'colcon_{os.getpid()}'
-    with open(os.path.join(prefix, 'share', PACKAGE, 'config', 'panda.yaml'),
-              encoding='utf-8') as stream:
-        config = yaml.safe_load(stream)
+    # Keyed dynamics_node: or /**/dynamics_node: alike, re-keyed by the full name here.
+    config = node_parameters(os.path.join(prefix, 'share', PACKAGE, 'config', 'panda.yaml'))
     params = tmp_path / 'panda.yaml'
     with open(params, 'w', encoding='utf-8') as stream:
-        yaml.safe_dump({f'/{ns}/dynamics_node': config['dynamics_node']}, stream)
+        yaml.safe_dump({f'/{ns}/dynamics_node': {'ros__parameters': config}}, stream)
     node = InstalledNode([executable, '--ros-args', '--params-file', str(params), '-r',
                           f'__ns:=/{ns}'], env, tmp_path)
 
@@ -210,3 +231,135 @@ def test_ros2_run_path_serves_torques(built, tmp_path):
     assert_allclose(answer.effort, model.compute(q, qd).tau, atol=1e-9,
                     msg='tau from the installed node')
     assert code == 0, f'installed dynamics_node exited {code}:\n{node.output()}'
+
+
+#: Launch files and arguments resolved against the install tree.
+LAUNCH_CASES = [
+    ('dynamics.launch.py', {}),
+    ('dynamics.launch.py', {'robot': 'ur5', 'namespace': 'left'}),
+    ('dynamics.launch.py', {'robot': 'demo_panda'}),
+    ('dynamics.launch.py', {'robot': 'demo_ur5', 'use_robot_description_topic': 'true'}),
+    ('demo.launch.py', {}),
+    ('demo.launch.py', {'robot': 'ur5', 'namespace': 'right'}),
+]
+
+
+@pytest.mark.parametrize('name,overrides', LAUNCH_CASES)
+def test_installed_launch_files_name_what_is_installed(built, tmp_path, name, overrides):
+    """Each installed launch file's executables and parameter files exist in the install tree."""
+    prefix = str(built / 'install' / PACKAGE)
+    description = launch_model.load_launch_file(
+        os.path.join(prefix, 'share', PACKAGE, 'launch', name))
+    _, nodes = launch_model.resolve(description, {PACKAGE: prefix}, overrides, str(tmp_path))
+    assert nodes
+    for node in nodes:
+        assert node.path.startswith(prefix + os.sep)
+        assert os.path.isfile(node.path) and os.access(node.path, os.X_OK), node.path
+        for path in node.parameter_files:
+            assert os.path.isfile(path), f'{name} {overrides}: {path} is not installed'
+        namespace = overrides.get('namespace', '')
+        assert node.full_name == f'/{namespace}/{node.name}'.replace('//', '/')
+
+
+def modified_panda_urdf():
+    """Return the Panda's URDF with panda_link5 1 kg heavier: g tells it from robot_model."""
+    with open(urdf_path_from_robot_name('panda'), encoding='utf-8') as stream:
+        urdf = stream.read()
+    start = urdf.index('<link name="panda_link5"')
+    mass = urdf.index('<mass value="', start) + len('<mass value="')
+    end = urdf.index('"', mass)
+    heavier = float(urdf[mass:end]) + 1.0
+    return urdf[:mass] + repr(heavier) + urdf[end:]
+
+
+def test_launch_command_serves_in_a_namespace(built, tmp_path):
+    """dynamics.launch.py's command line, run: the /**/ file applies in /<ns>, the flag too.
+
+    The command is the one resolved from the installed launch file for
+    robot:=demo_panda namespace:=<ns> use_robot_description_topic:=true. The
+    node must take the URDF from /<ns>/robot_description (a Panda with a
+    heavier link 5, which robot_model: panda would not give), and apply the
+    file's friction and acceleration_source: topic (B qdd from
+    /<ns>/dynamics_node/reference_acceleration).
+    """
+    install = str(built / 'install')
+    prefix = os.path.join(install, PACKAGE)
+    ns = f'launch_{os.getpid()}'
+    description = launch_model.load_launch_file(
+        os.path.join(prefix, 'share', PACKAGE, 'launch', 'dynamics.launch.py'))
+    _, nodes = launch_model.resolve(description, {PACKAGE: prefix}, {
+        'robot': 'demo_panda', 'namespace': ns, 'use_robot_description_topic': 'true'},
+        str(tmp_path))
+    node = InstalledNode(nodes[0].argv, sourced_environment(install), tmp_path)
+
+    config = node_parameters(os.path.join(prefix, 'share', PACKAGE, 'config',
+                                          'demo_panda.yaml'))
+    urdf = modified_panda_urdf()
+    model = DynamicsModel.from_urdf(urdf, joints=config['joints'],
+                                    locked_joint_positions=config['locked_joint_positions'])
+    friction = Friction(config['friction']['viscous'], config['friction']['coulomb'],
+                        config['friction']['sign_epsilon'])
+    q = np.array([0.1, -0.4, 0.2, -2.0, 0.1, 1.6, 0.7])
+    qd = np.linspace(-0.3, 0.3, 7)
+    qdd = np.linspace(0.5, -0.5, 7)
+    expected = model.compute(q, qd, qdd, friction=friction).tau
+    probe = Probe()
+    try:
+        torques = f'/{ns}/dynamics_node/torques'
+        probe.subscribe(torques, JointState)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        probe.publisher(f'/{ns}/robot_description', String, latched).publish(String(data=urdf))
+        states = probe.publisher(f'/{ns}/joint_states', JointState)
+        references = probe.publisher(f'/{ns}/dynamics_node/reference_acceleration',
+                                     JointTrajectory)
+        probe.wait_matched(node, timeout=30.0)
+        state = JointState(name=list(model.joint_names), position=list(q), velocity=list(qd))
+        reference = JointTrajectory(joint_names=list(model.joint_names), points=[
+            JointTrajectoryPoint(accelerations=list(qdd))])
+
+        def served():
+            # The model arrives by topic and the reference by another: resend both until
+            # a sample is computed with them (each new state is served with the latest).
+            references.publish(reference)
+            states.publish(state)
+            return any(np.allclose(m.effort, expected, atol=1e-9)
+                       for m in probe.received[torques])
+        probe.spin_until(served, 30.0, '~/torques from the topic URDF with qdd', node)
+        answers = list(probe.received[torques])
+    finally:
+        probe.close()
+        code = node.stop()
+    assert answers
+    # Nothing else was ever served: robot_model panda (lighter link 5) would differ.
+    light = DynamicsModel.from_robot_name('panda').compute(q, qd, qdd, friction=friction).tau
+    assert np.abs(light - expected).max() > 0.5, 'the heavier link changes tau'
+    for answer in answers:
+        assert list(answer.name) == list(model.joint_names)
+        assert np.allclose(answer.effort, expected, atol=1e-9) or \
+            np.allclose(answer.effort, model.compute(q, qd, friction=friction).tau, atol=1e-9), \
+            f'tau {list(answer.effort)} is neither with nor without the reference qdd'
+    assert code == 0, f'dynamics_node exited {code}:\n{node.output()}'
+
+
+def test_readme_names_what_is_installed(built):
+    """The README's ROS 2 section names only installed paths, and every installed file there."""
+    with open(os.path.join(REPO, 'README.md'), encoding='utf-8') as stream:
+        text = stream.read()
+    section = re.search(r'^## Running on a ROS 2 Jazzy install\n(.*?)(?=^## )', text,
+                        re.S | re.M).group(1)
+    prefix = built / 'install' / PACKAGE
+    paths = set(re.findall(r'((?:lib|share)/manip_dynamics/[\w./-]*)', section))
+    assert len(paths) >= 4, paths
+    for path in paths:
+        assert (prefix / path).exists(), f'README names {path}: not in the install tree'
+    # The bullets listing a directory's files list exactly what is installed there.
+    for directory in ('lib/manip_dynamics/', 'share/manip_dynamics/config/',
+                      'share/manip_dynamics/launch/'):
+        bullet = re.search(rf'^- `{re.escape(directory)}`: (.*?)(?=^- |\n\n)', section,
+                           re.S | re.M)
+        assert bullet, f'README lists no files of {directory}'
+        named = set(re.findall(r'`([\w.]+)`', bullet.group(1)))
+        installed = set(os.listdir(prefix / directory))
+        assert named == installed, (f'{directory}: README omits {sorted(installed - named)}, '
+                                    f'names {sorted(named - installed)} not installed')

@@ -131,7 +131,7 @@ class PlainScreen:
 
 
 def open_screen(stream):
-    """Return an :class:`InPlaceScreen` if ``stream`` is a terminal, else a :class:`PlainScreen`."""
+    """Return an :class:`InPlaceScreen` for a terminal ``stream``, else a :class:`PlainScreen`."""
     try:
         tty = stream.isatty()
     except (AttributeError, ValueError):

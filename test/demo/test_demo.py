@@ -17,10 +17,15 @@
 
 The source is checked from an in-process probe: joint names, limits,
 stamp spacing and the rate actually received, velocity against the finite
-differences of position, and the switched wrench. The launcher is run as
+differences of position, the reference accelerations against the finite
+differences of velocity, and the switched wrench. The launcher is run as
 ``make run`` runs it, with its output in a file (so the live view prints
-plain blocks); each test uses a namespace of its own inside this run's DDS
-domain. Every wait is on a condition with a deadline.
+plain blocks): on the demo configs every term of tau is non-zero from the
+first tables on, friction is the configured F_v qd + F_s tanh(qd/eps) and
+the recorded qdd is the derivative of the recorded qd. Each test uses a
+namespace of its own inside this run's DDS domain. Every wait is on a
+condition with a deadline. (The live view on a terminal:
+test_live_view_terminal.py.)
 """
 
 import os
@@ -37,9 +42,12 @@ import pytest
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+import yaml
 
 from checks import assert_allclose
 from manip_dynamics import DynamicsModel
+from manip_dynamics.demo import launcher as demo_launcher
 from manip_dynamics.tools import plot
 from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
 from ros_harness import Probe
@@ -51,7 +59,11 @@ MODULES = {'demo_joint_states': 'manip_dynamics.demo.demo_source',
 RATE = 500.0
 #: Slack for a loaded two-core CI machine: 90 % of the nominal rate.
 MIN_RATE = 450.0
-ROW = re.compile(r'^(\S+)((?:\s+-?\d+\.\d+){8})$')
+ROW = re.compile(r'^(\S+)((?:\s+-?\d+\.\d+){8,9})$')
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+#: Tables the launcher tests read: at --refresh 5, three seconds, so that the sample
+#: wrench (2 s on, 2 s off) is on in some of them whatever the start-up takes.
+FIRST_TABLES = 15
 HEAD = re.compile(r'input (\d+\.\d) Hz\s+latency (-?\d+\.\d+) ms')
 
 
@@ -145,6 +157,34 @@ def tables(text):
     return found
 
 
+def demo_friction(robot):
+    """Return (F_v, F_s, eps) of config/demo_<robot>.yaml."""
+    parameters = demo_launcher.node_parameters(os.path.join(REPO, 'config',
+                                                            f'demo_{robot}.yaml'))
+    friction = parameters['friction']
+    return (np.array(friction['viscous']), np.array(friction['coulomb']),
+            friction['sign_epsilon'])
+
+
+def assert_every_term_shown(found, robot, joints):
+    """The first tables show B qdd, friction and J^T h_e non-zero, friction as configured."""
+    first = found[:FIRST_TABLES]
+    viscous, coulomb, eps = demo_friction(robot)
+    table = np.array([first[0][2][name] for name in joints])
+    assert np.abs(table[:, 6]).max() > 0.01, f'B qdd is zero in the first table:\n{table}'
+    assert np.abs(table[:, 4]).max() > 0.01, f'friction is zero in the first table:\n{table}'
+    external = [np.abs(np.array([rows[n] for n in joints])[:, 5]).max() for _, _, rows in first]
+    assert max(external) > 0.1, f'J^T h_e zero in all of the first {len(first)} tables'
+    for _, _, rows in first:
+        table = np.array([rows[name] for name in joints])
+        qd = table[:, 1]
+        # qd printed to 3 decimals: |d friction / d qd| <= F_v + F_s / eps, times 5e-4.
+        slack = (viscous + coulomb / eps) * 5e-4 + 1e-3
+        friction = viscous * qd + coulomb * np.tanh(qd / eps)
+        assert np.all(np.abs(table[:, 4] - friction) <= slack), \
+            f'friction column {table[:, 4]} vs F_v qd + F_s tanh(qd/eps) {friction}'
+
+
 def started_pids(text):
     """Return {child name: pid} from the launcher's 'started NAME (pid N)' lines."""
     pattern = re.compile(r'started (\S+) \(pid (\d+)\)')
@@ -171,14 +211,16 @@ def test_demo_source(robot, sig):
     ns = namespace(f'source_{robot}')
     source = Tool(command('demo_joint_states') + [
         '--robot', robot, '--rate', str(RATE), '--wrench-on', '0.5', '--wrench-off', '0.5',
-        '--ros-args', '-r', f'__ns:=/{ns}'])
+        '--reference-acceleration', '--ros-args', '-r', f'__ns:=/{ns}'])
     probe = Probe()
     try:
         deep = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
         states = f'/{ns}/joint_states'
         wrenches = f'/{ns}/dynamics_node/external_wrench'
+        references = f'/{ns}/dynamics_node/reference_acceleration'
         probe.subscribe(states, JointState, deep)
         probe.subscribe(wrenches, WrenchStamped)
+        probe.subscribe(references, JointTrajectory, deep)
         probe.wait_matched(source, timeout=30.0)
         probe.spin_until(lambda: probe.received[states], 20.0, 'a joint state', source)
         probe.clear()
@@ -188,6 +230,7 @@ def test_demo_source(robot, sig):
         elapsed = time.monotonic() - start
         messages = list(probe.received[states])
         received = list(probe.received[wrenches])
+        accelerations = list(probe.received[references])
     finally:
         probe.close()
         code = source.stop(sig)
@@ -212,6 +255,21 @@ def test_demo_source(robot, sig):
     assert_allclose(np.diff(q, axis=0) / dt[:, None], 0.5 * (qd[1:] + qd[:-1]), atol=1e-4,
                     msg='velocity vs finite differences of position')
 
+    # Reference accelerations: one per state, same stamp, qdd = d(qd)/dt (trapezoidal rule).
+    assert all(list(m.joint_names) == list(model.joint_names) and len(m.points) == 1
+               for m in accelerations)
+    by_stamp = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec:
+                np.array(m.points[0].accelerations) for m in accelerations}
+    common = [i for i, t_ns in enumerate(stamps) if t_ns in by_stamp]
+    assert len(common) >= 0.9 * len(stamps), f'{len(common)} references for {len(stamps)}'
+    qdd = np.array([by_stamp[stamps[i]] for i in common])
+    pairs = [j for j in range(len(common) - 1) if common[j + 1] == common[j] + 1]
+    step = np.array([dt[common[j]] for j in pairs])[:, None]
+    change = np.array([qd[common[j] + 1] - qd[common[j]] for j in pairs])
+    assert np.abs(qdd).max() > 0.05, 'the reference accelerations are zero'
+    assert_allclose(change / step, 0.5 * (qdd[[j + 1 for j in pairs]] + qdd[pairs]),
+                    atol=1e-4, msg='reference accelerations vs finite differences of velocity')
+
     assert received, 'no wrench message'
     assert {m.header.frame_id for m in received} == {model.base_frame}
     h = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z, m.wrench.torque.x,
@@ -231,9 +289,10 @@ def test_launcher_live_view_recording_and_stop(tmp_path):
     try:
         def changing():
             found = tables(launcher.stdout())
-            return len(found) >= 3 and not np.array_equal(found[0][2]['panda_joint2'],
-                                                          found[-1][2]['panda_joint2'])
-        launcher.wait_for(changing, 60.0, 'three live view tables with changing torques')
+            return len(found) >= FIRST_TABLES and not np.array_equal(
+                found[0][2]['panda_joint2'], found[-1][2]['panda_joint2'])
+        launcher.wait_for(changing, 60.0, f'{FIRST_TABLES} live view tables with changing '
+                          'torques')
         pids = started_pids(launcher.stderr())
         assert set(pids) == {'dynamics_node', 'demo_joint_states', 'dynamics_live_view'}
 
@@ -248,7 +307,9 @@ def test_launcher_live_view_recording_and_stop(tmp_path):
         launcher.close()
     assert code == 0, f'launcher exit code {code}:\n{launcher.output()}'
     assert 'dynamics_demo: stopped' in launcher.stderr()
+    assert 'config/demo_panda.yaml' in launcher.stderr()
     assert_gone(pids)
+    assert_every_term_shown(found, 'panda', model.joint_names)
 
     rate, latency, rows = found[-1]
     assert set(rows) == set(model.joint_names)
@@ -269,6 +330,16 @@ def test_launcher_live_view_recording_and_stop(tmp_path):
     assert np.all((data['q'] > lower) & (data['q'] < upper))
     total = sum(data[key] for key, _, _ in plot.TERMS)
     assert_allclose(total, data['tau'], atol=1e-9, msg='recorded terms vs tau')
+    viscous, coulomb, eps = demo_friction('panda')
+    assert_allclose(data['friction'], viscous * data['qd'] + coulomb * np.tanh(data['qd'] / eps),
+                    atol=1e-9, msg='recorded friction vs the demo config')
+    # B qdd from the source's analytic qdd (acceleration_source: topic): the qdd it implies
+    # is the time derivative of the recorded qd (the reference in use may be one sample old).
+    with np.load(recording) as raw:
+        qdd = raw['qdd']
+    derivative = np.gradient(data['qd'], data['t'], axis=0)
+    assert np.abs(qdd).max() > 0.1, 'the recorded qdd is zero'
+    assert_allclose(qdd[1:-1], derivative[1:-1], atol=0.05, msg='qdd vs d(qd)/dt')
     with np.load(recording) as raw:
         assert raw['energy_residual'].max() < 1e-9, 'energy/inertia not matched to samples'
         B = raw['B']
@@ -284,18 +355,22 @@ def test_launcher_live_view_recording_and_stop(tmp_path):
 def test_launcher_ur5_sigterm():
     """dynamics_demo --robot ur5 serves the UR5's joints; SIGTERM stops all with exit 0."""
     ns = namespace('demo_ur5')
-    launcher = Tool(command('dynamics_demo') + ['--robot', 'ur5', '--namespace', ns])
+    model = DynamicsModel.from_robot_name('ur5')
+    launcher = Tool(command('dynamics_demo') + ['--robot', 'ur5', '--namespace', ns,
+                                                '--refresh', '5'])
     try:
-        launcher.wait_for(lambda: any('wrist_3_joint' in rows
-                                      for _, _, rows in tables(launcher.stdout())),
-                          60.0, 'a live view table of the UR5')
+        launcher.wait_for(lambda: len([t for t in tables(launcher.stdout())
+                                       if 'wrist_3_joint' in t[2]]) >= FIRST_TABLES,
+                          60.0, f'{FIRST_TABLES} live view tables of the UR5')
         pids = started_pids(launcher.stderr())
+        found = tables(launcher.stdout())
     finally:
         code = launcher.stop(signal.SIGTERM)
         launcher.close()
     assert code == 0, f'launcher exit code {code}:\n{launcher.output()}'
     assert_gone(pids)
-    assert 'ur5.yaml' in launcher.stderr()
+    assert 'config/demo_ur5.yaml' in launcher.stderr()
+    assert_every_term_shown(found, 'ur5', model.joint_names)
 
 
 def test_launcher_unknown_robot():
@@ -305,3 +380,44 @@ def test_launcher_unknown_robot():
     assert done.returncode == 2, done.stdout + done.stderr
     assert "no config for robot 'nosuch'" in done.stderr
     assert 'available: panda, ur5' in done.stderr
+
+
+def test_launcher_config_choice(tmp_path):
+    """--robot serves demo_<robot>.yaml, --plain-config <robot>.yaml; the source follows it."""
+    config = os.path.join(REPO, 'config')
+    assert demo_launcher.find_config('panda') == os.path.join(config, 'demo_panda.yaml')
+    assert demo_launcher.find_config('ur5') == os.path.join(config, 'demo_ur5.yaml')
+    assert demo_launcher.find_config('ur5', demo=False) == os.path.join(config, 'ur5.yaml')
+    demo = demo_launcher.node_parameters(os.path.join(config, 'demo_panda.yaml'))
+    plain = demo_launcher.node_parameters(os.path.join(config, 'panda.yaml'))
+    assert '--reference-acceleration' in demo_launcher.source_options(demo, str(tmp_path))
+    assert '--reference-acceleration' not in demo_launcher.source_options(
+        demo, str(tmp_path), acceleration_source='zero')
+    assert '--reference-acceleration' not in demo_launcher.source_options(plain, str(tmp_path))
+    assert '--reference-acceleration' in demo_launcher.source_options(
+        plain, str(tmp_path), acceleration_source='topic')
+    # Keyed by the bare name or by /**/: the launcher reads both.
+    for key in ('dynamics_node', '/**/dynamics_node', '/left/dynamics_node'):
+        path = tmp_path / 'params.yaml'
+        path.write_text(yaml.safe_dump({key: {'ros__parameters': {'robot_model': 'ur5'}}}))
+        assert demo_launcher.node_parameters(str(path)) == {'robot_model': 'ur5'}
+
+
+def test_demo_configs_are_the_robot_configs_with_every_term():
+    """demo_<robot>.yaml: <robot>.yaml keyed /**/dynamics_node, with friction and qdd set."""
+    for robot in ('panda', 'ur5'):
+        with open(os.path.join(REPO, 'config', f'demo_{robot}.yaml'), encoding='utf-8') as f:
+            raw = yaml.safe_load(f)
+        assert list(raw) == ['/**/dynamics_node'], 'keyed to apply in any namespace'
+        demo = raw['/**/dynamics_node']['ros__parameters']
+        plain = demo_launcher.node_parameters(os.path.join(REPO, 'config', f'{robot}.yaml'))
+        assert set(demo) == set(plain) and set(demo['friction']) == set(plain['friction'])
+        differing = {key for key in plain if demo[key] != plain[key]}
+        assert differing == {'friction', 'acceleration_source'}, differing
+        assert demo['acceleration_source'] == 'topic'
+        assert plain['acceleration_source'] == 'zero', f'{robot}.yaml must stay clean'
+        n = len(plain['joints'])
+        for key in ('viscous', 'coulomb'):
+            values = np.array(demo['friction'][key], dtype=float)
+            assert values.shape == (n,) and np.all(values > 0), (robot, key, values)
+            assert not any(plain['friction'][key]), f'{robot}.yaml must have no friction'

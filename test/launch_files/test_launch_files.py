@@ -33,11 +33,11 @@ import re
 import subprocess
 import sys
 
+import launch_model  # test/launch_model.py
 import pytest
 from rclpy.utilities import remove_ros_args
 import yaml
 
-import launch_model
 from manip_dynamics.demo import demo_source
 from manip_dynamics.demo import live_view
 
@@ -160,7 +160,8 @@ def test_readme_shows_the_launch_commands():
     """The README shows the issue's command; every ros2 launch line uses declared arguments."""
     section = readme_section()
     assert README_COMMAND in section
-    commands = re.findall(r'ros2 launch manip_dynamics (\S+)((?: \w+:=\S+)*)', section)
+    commands = re.findall(r'ros2 launch manip_dynamics ([\w.]+\.launch\.py)((?: \w+:=\S+)*)',
+                          section)
     assert len(commands) >= 3, commands
     for name, arguments in commands:
         assert os.path.isfile(launch_path(name)), f'README launches {name}: no such file'
