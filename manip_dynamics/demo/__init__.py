@@ -18,9 +18,12 @@ These are ROS tools: they may import rclpy, which the maths core in
 :mod:`manip_dynamics` never does. Each module is one console script:
 
 * :mod:`~manip_dynamics.demo.demo_source` (``demo_joint_states``): a smooth,
-  limit-respecting trajectory on ``joint_states`` and a switched sample wrench.
+  limit-respecting trajectory on ``joint_states``, optionally its accelerations
+  on ``<node>/reference_acceleration``, and a switched sample wrench.
 * :mod:`~manip_dynamics.demo.live_view` (``dynamics_live_view``): a terminal
-  table of the node's outputs with its measured input rate and latency.
+  table of the node's outputs with its measured input rate and latency, drawn
+  by :mod:`~manip_dynamics.demo.screen` (in place on a terminal, plain blocks
+  otherwise).
 * :mod:`~manip_dynamics.demo.recorder` (``dynamics_record``): the node's
   outputs over some seconds, into an .npz for ``dynamics_plot``.
 * :mod:`~manip_dynamics.demo.launcher` (``dynamics_demo``): the node and the
