@@ -37,7 +37,6 @@ import time
 
 from builtin_interfaces.msg import Time
 import numpy as np
-import pytest
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_msgs.msg import Float64MultiArray
@@ -315,14 +314,13 @@ def test_live_view_piped_prints_plain_blocks():
         assert all(len(values) == 9 for values in table_rows(lines).values())
 
 
-@pytest.mark.parametrize('robot', ['panda'])
-def test_launcher_on_a_terminal_then_ctrl_c(robot):
+def test_launcher_on_a_terminal_then_ctrl_c():
     """dynamics_demo on a terminal: one table in place; a typed Ctrl-C stops all, cleanly."""
     script = os.path.join(os.path.dirname(sys.executable), 'dynamics_demo')
     argv = [script] if os.path.exists(script) else [
         sys.executable, '-m', 'manip_dynamics.demo.launcher']
     ns = f'demo_tty_{os.getpid()}'
-    process = PtyProcess(argv + ['--robot', robot, '--namespace', ns, '--refresh', '5'],
+    process = PtyProcess(argv + ['--robot', 'panda', '--namespace', ns, '--refresh', '5'],
                          columns=150, rows=40, controlling=True)
     try:
         process.wait_for(lambda out: out.count(screen.CLEAR) >= 4 and
@@ -340,11 +338,6 @@ def test_launcher_on_a_terminal_then_ctrl_c(robot):
         f'tables stacked in the scrollback: {terminal.scrollback}'
     shown = terminal.lines()
     assert sum(line.startswith('dynamics_live_view:') for line in shown) == 1
-    assert len(table_rows_named(shown)) == 7
+    assert len([line for line in shown if line.startswith('panda_joint')]) == 7
     assert any(line.startswith('dynamics_demo: stopped') for line in shown), shown
     assert terminal.cursor_visible and terminal.attributes_reset
-
-
-def table_rows_named(lines):
-    """Return the Panda table rows among ``lines``."""
-    return [line for line in lines if line.startswith('panda_joint')]
