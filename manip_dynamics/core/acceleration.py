@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from manip_dynamics.core.errors import InvalidParameterError
+from manip_dynamics.core.values import number
 
 
 class VelocityDifferentiator:
@@ -48,13 +48,8 @@ class VelocityDifferentiator:
 
     def set_cutoff(self, cutoff_hz):
         """Change the cutoff [Hz] without losing the filter state."""
-        try:
-            cutoff = float(cutoff_hz)
-        except (TypeError, ValueError):
-            cutoff = math.nan
-        if not math.isfinite(cutoff) or cutoff <= 0.0:
-            raise InvalidParameterError('acceleration_filter_cutoff', cutoff_hz,
-                                        'must be a finite frequency > 0 [Hz]')
+        cutoff = number('cutoff_hz', cutoff_hz, 'must be a finite frequency > 0 [Hz]',
+                        lambda x: x > 0.0)
         self.cutoff_hz = cutoff
         self._tau = 1.0 / (2.0 * math.pi * cutoff)
 

@@ -33,9 +33,9 @@ from typing import Sequence
 import numpy as np
 
 from manip_dynamics.core.errors import DimensionError
-from manip_dynamics.core.errors import InvalidParameterError
 from manip_dynamics.core.errors import NonFiniteError
 from manip_dynamics.core.friction import as_coefficients
+from manip_dynamics.core.values import number
 
 
 class ContactDetector:
@@ -84,20 +84,10 @@ class ContactDetector:
         else:
             size = np.size(thresholds) if self.names is None else len(self.names)
         onset = as_coefficients('contact.torque_thresholds', thresholds, size, self.names)
-        try:
-            ratio = float(release_ratio)
-        except (TypeError, ValueError):
-            ratio = math.nan
-        if not 0.0 < ratio <= 1.0:
-            raise InvalidParameterError('contact.release_ratio', release_ratio,
-                                        'must be in (0, 1]')
-        try:
-            force = float(force_threshold)
-        except (TypeError, ValueError):
-            force = math.nan
-        if not math.isfinite(force) or force < 0.0:
-            raise InvalidParameterError('contact.force_threshold', force_threshold,
-                                        'must be finite and >= 0 [N] (0: off)')
+        ratio = number('contact.release_ratio', release_ratio, 'must be in (0, 1]',
+                       lambda x: 0.0 < x <= 1.0)
+        force = number('contact.force_threshold', force_threshold,
+                       'must be finite and >= 0 [N] (0: off)', lambda x: x >= 0.0)
         self.n = onset.size
         self.thresholds = onset
         self.release_ratio = ratio

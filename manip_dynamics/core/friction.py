@@ -25,6 +25,7 @@ import numpy as np
 
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import InvalidParameterError
+from manip_dynamics.core.values import number
 
 
 def as_coefficients(name, values, n, names=None):
@@ -75,14 +76,8 @@ class Friction:
         self.n = n
         self.viscous = as_coefficients('friction.viscous', viscous, n, names)
         self.coulomb = as_coefficients('friction.coulomb', coulomb, n, names)
-        try:
-            eps = float(sign_epsilon)
-        except (TypeError, ValueError):
-            eps = float('nan')
-        if not np.isfinite(eps) or eps < 0.0:
-            raise InvalidParameterError('friction.sign_epsilon', sign_epsilon,
-                                        'must be finite and >= 0 [rad/s]')
-        self.sign_epsilon = eps
+        self.sign_epsilon = number('friction.sign_epsilon', sign_epsilon,
+                                   'must be finite and >= 0 [rad/s]', lambda x: x >= 0.0)
         self.viscous.flags.writeable = False
         self.coulomb.flags.writeable = False
         self._active = bool(self.viscous.any() or self.coulomb.any())

@@ -35,9 +35,6 @@ from manip_dynamics.core import estimation
 from manip_dynamics.core import robot_model
 from manip_dynamics.core import terms as terms_module
 from manip_dynamics.core.coordinates import JointCoordinates
-from manip_dynamics.core.errors import DimensionError
-from manip_dynamics.core.errors import InvalidParameterError
-from manip_dynamics.core.errors import NonFiniteError
 from manip_dynamics.core.errors import UnknownFrameError
 from manip_dynamics.core.friction import as_coefficients
 from manip_dynamics.core.payload import merged_inertia
@@ -47,6 +44,7 @@ from manip_dynamics.core.payload import validate_payload
 from manip_dynamics.core.terms import DynamicsTerms
 from manip_dynamics.core.terms import FULL_PLAN
 from manip_dynamics.core.terms import TermPlan
+from manip_dynamics.core.values import finite_vector
 from manip_dynamics.core.wrench import LWA
 
 __all__ = ['DEFAULT_GRAVITY', 'DynamicsModel', 'DynamicsTerms', 'TermPlan', 'as_gravity']
@@ -61,15 +59,7 @@ def as_gravity(g0, what='gravity'):
         DimensionError: not 3 values.
         NonFiniteError: a NaN or Inf entry.
     """
-    try:
-        g0 = np.array(g0, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as err:
-        raise InvalidParameterError(what, g0, 'must be 3 numbers [m/s^2]') from err
-    if g0.size != 3:
-        raise DimensionError(what, g0.size, 3)
-    if not np.isfinite(g0).all():
-        raise NonFiniteError(what, int(np.flatnonzero(~np.isfinite(g0))[0]))
-    return g0
+    return finite_vector(what, g0, 3, '[m/s^2]')
 
 
 class DynamicsModel:

@@ -89,19 +89,14 @@ import numpy as np
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import InvalidParameterError
 from manip_dynamics.core.errors import NonFiniteError
+from manip_dynamics.core.values import number
 
 #: Why the observer restarted at the last update (``last_restart``), or None.
 RESTART_REASONS = ('first', 'reset', 'stamp', 'gap')
 
 
 def _positive(name, value, expected, allow_inf=False):
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        x = math.nan
-    if not x > 0.0 or (math.isinf(x) and not allow_inf) or math.isnan(x):
-        raise InvalidParameterError(name, value, expected)
-    return x
+    return number(name, value, expected, lambda x: x > 0.0, allow_inf)
 
 
 def _count(n):

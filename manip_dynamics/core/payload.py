@@ -43,8 +43,9 @@ from typing import Tuple
 import numpy as np
 import pinocchio as pin
 
-from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import InvalidParameterError
+from manip_dynamics.core.values import finite_vector
+from manip_dynamics.core.values import number
 
 #: Slack on the principal-moment checks (>= 0 and triangle), relative to the trace.
 #: Rounding in eigvalsh is ~1e-16 of the trace; 1e-9 accepts values typed with a few
@@ -79,25 +80,11 @@ def inertia_matrix(values: Sequence[float]) -> np.ndarray:
 
 
 def _mass(mass):
-    try:
-        m = float(mass)
-    except (TypeError, ValueError):
-        m = float('nan')
-    if not np.isfinite(m) or m < 0.0:
-        raise InvalidParameterError('payload.mass', mass, 'must be finite and >= 0 [kg]')
-    return m
+    return number('payload.mass', mass, 'must be finite and >= 0 [kg]', lambda x: x >= 0.0)
 
 
 def _vector(name, value, size, what, unit):
-    try:
-        x = np.array(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise InvalidParameterError(name, value, f'must be {size} numbers {unit}') from None
-    if x.size != size:
-        raise DimensionError(f'{name} ({what})', x.size, size)
-    if not np.isfinite(x).all():
-        raise InvalidParameterError(name, list(value), f'must be finite {unit}')
-    return x
+    return finite_vector(name, value, size, unit, what)
 
 
 def check_physical_inertia(values: Sequence[float]) -> np.ndarray:

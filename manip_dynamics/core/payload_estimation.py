@@ -43,12 +43,12 @@ from typing import Tuple
 import numpy as np
 
 from manip_dynamics.core.errors import DimensionError
-from manip_dynamics.core.errors import InvalidParameterError
 from manip_dynamics.core.errors import NonFiniteError
 from manip_dynamics.core.payload import Payload
 from manip_dynamics.core.payload import payload_regressor
 from manip_dynamics.core.payload import validate_payload
 from manip_dynamics.core.payload import ZERO_INERTIA
+from manip_dynamics.core.values import number
 
 #: Quasi-static samples of one pose are summed in bins of at most this duration [s];
 #: the window drops whole bins, so it may drop up to this much of its oldest data.
@@ -106,13 +106,8 @@ class PayloadEstimate:
 
 
 def _positive(name, value):
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        x = math.nan
-    if not math.isfinite(x) or x <= 0.0:
-        raise InvalidParameterError(f'payload_estimation.{name}', value, 'must be finite and > 0')
-    return x
+    return number(f'payload_estimation.{name}', value, 'must be finite and > 0',
+                  lambda x: x > 0.0)
 
 
 class PayloadEstimator:

@@ -311,6 +311,16 @@ def _shown(names, limit=10):
     return text + (f', ... ({len(names)} in all)' if len(names) > limit else '')
 
 
+def _unique_name(element, kind, seen, source):
+    """Return a <link>/<joint>'s name; refuse a missing or repeated one."""
+    name = element.get('name')
+    if not name:
+        raise ModelLoadError(source, f'a <{kind}> has no name')
+    if name in seen:
+        raise UrdfError(source, kind, name, f"duplicate {kind} name '{name}'")
+    return name
+
+
 def parse_urdf_tree(urdf, source='robot_description', max_joints=None):
     """Parse and check the link/joint tree of a URDF string.
 
@@ -339,11 +349,7 @@ def parse_urdf_tree(urdf, source='robot_description', max_joints=None):
     masses = {}
     bad_inertias = {}
     for link in root.findall('link'):
-        name = link.get('name')
-        if not name:
-            raise ModelLoadError(source, 'a <link> has no name')
-        if name in masses:
-            raise UrdfError(source, 'link', name, f"duplicate link name '{name}'")
+        name = _unique_name(link, 'link', masses, source)
         try:
             masses[name], problem = _link_mass(link)
         except ValueError as err:
@@ -355,11 +361,7 @@ def parse_urdf_tree(urdf, source='robot_description', max_joints=None):
     joints = {}
     parent_of = {}
     for joint in elements:
-        name = joint.get('name')
-        if not name:
-            raise ModelLoadError(source, 'a <joint> has no name')
-        if name in joints:
-            raise UrdfError(source, 'joint', name, f"duplicate joint name '{name}'")
+        name = _unique_name(joint, 'joint', joints, source)
         try:
             info = _joint_info(joint, name)
         except ValueError as err:

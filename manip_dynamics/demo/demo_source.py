@@ -56,7 +56,6 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
-from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
@@ -64,6 +63,7 @@ from trajectory_msgs.msg import JointTrajectoryPoint
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.node.runtime import run_node
+from manip_dynamics.node.runtime import tool_main
 from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
 from manip_dynamics.tools.trajectory import SinusoidTrajectory
 from manip_dynamics.tools.trajectory import wrench_is_on
@@ -236,17 +236,16 @@ def load_model(args):
 
 def main(args=None):
     """Publish until SIGINT/SIGTERM or --duration (exit 0); exit 2 on a bad model."""
-    argv = list(sys.argv if args is None else args)
-    options = parse_args(remove_ros_args(argv)[1:])
+    return tool_main(args, parse_args, _start)
+
+
+def _start(argv, options):
     try:
         model = load_model(options)
     except DynamicsError as err:
         print(f'demo_joint_states: {err}', file=sys.stderr)
         return 2
-    try:
-        return _run(argv, model, options)
-    except KeyboardInterrupt:
-        return 0
+    return _run(argv, model, options)
 
 
 def _run(argv, model, options):

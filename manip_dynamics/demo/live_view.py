@@ -51,13 +51,13 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
-from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_msgs.msg import Float64MultiArray
 
 from manip_dynamics.demo.screen import open_screen
 from manip_dynamics.node.runtime import run_node
+from manip_dynamics.node.runtime import tool_main
 
 NODE_NAME = 'dynamics_live_view'
 #: JointState topics of the node, with the column each one fills.
@@ -263,12 +263,7 @@ def parse_args(argv):
 
 def main(args=None):
     """Print tables until SIGINT/SIGTERM or --count (exit 0)."""
-    argv = list(sys.argv if args is None else args)
-    options = parse_args(remove_ros_args(argv)[1:])
-    try:
-        return _run(argv, options)
-    except KeyboardInterrupt:
-        return 0
+    return tool_main(args, parse_args, _run)
 
 
 def _run(argv, options):

@@ -53,9 +53,10 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
-from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+
+from manip_dynamics.node.runtime import tool_main
 
 NODE_NAME = 'dynamics_record'
 #: Topics of the node that are recorded, with their type.
@@ -240,12 +241,7 @@ def parse_args(argv):
 
 def main(args=None):
     """Record and write the .npz (exit 0); exit 1 if nothing usable arrived."""
-    argv = list(sys.argv if args is None else args)
-    options = parse_args(remove_ros_args(argv)[1:])
-    try:
-        return _run(argv, options)
-    except KeyboardInterrupt:
-        return 1
+    return tool_main(args, parse_args, _run, interrupted=1)
 
 
 def _run(argv, options):

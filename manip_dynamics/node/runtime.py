@@ -22,12 +22,14 @@ drives rclpy's EventsExecutor, measured cheapest (BENCHMARKS.md).
 
 import os
 import signal
+import sys
 
 import numpy as np
 import rclpy
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.utilities import remove_ros_args
 
 from manip_dynamics.core.errors import DynamicsError
 
@@ -120,13 +122,28 @@ def run_node(argv, make_node, run=rclpy.spin, name='node'):
     return code
 
 
-def main_of(run):
+def main_of(run, interrupted=0):
     """Wrap a ``run() -> exit code`` so a late KeyboardInterrupt is still a clean stop.
 
     rclpy's SIGINT handler chains to Python's, so a KeyboardInterrupt can land during
-    imports or clean-up after spin has already returned: still a clean stop.
+    imports or clean-up after spin has already returned: still a clean stop, exit code
+    ``interrupted``.
     """
     try:
         return run()
     except KeyboardInterrupt:
-        return 0
+        return interrupted
+
+
+def tool_main(args, parse_args, run, interrupted=0):
+    """Run a tool as its ``main()``: parse its own options (ROS arguments removed), run.
+
+    Args:
+        args: The command line (default sys.argv), ROS arguments included.
+        parse_args: f(tool arguments) -> options.
+        run: f(argv, options) -> exit code.
+        interrupted: Exit code of a KeyboardInterrupt (see :func:`main_of`).
+    """
+    argv = list(sys.argv if args is None else args)
+    options = parse_args(remove_ros_args(argv)[1:])
+    return main_of(lambda: run(argv, options), interrupted)

@@ -27,6 +27,7 @@ from manip_dynamics import DynamicsModel
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.errors import InvalidParameterError
+from manip_dynamics.core.errors import NonFiniteError
 from manip_dynamics.core.payload import combine_point_masses
 from manip_dynamics.core.payload import merged_inertia
 from manip_dynamics.core.payload import NO_PAYLOAD
@@ -128,12 +129,12 @@ def test_zero_mass_is_no_payload_whatever_com_and_inertia_hold(panda_urdf, com, 
     ('heavy', COM, INERTIA, InvalidParameterError, ('payload.mass',)),
     (1.0, (0.0, 0.0), INERTIA, DimensionError, ('payload.com', 'expected length 3')),
     (0.0, (0.0, 0.0), INERTIA, DimensionError, ('payload.com', 'expected length 3')),
-    (1.0, (0.0, float('inf'), 0.0), INERTIA, InvalidParameterError, ('payload.com', 'finite')),
-    (0.0, (0.0, float('nan'), 0.0), INERTIA, InvalidParameterError, ('payload.com', 'finite')),
+    (1.0, (0.0, float('inf'), 0.0), INERTIA, NonFiniteError, ('payload.com', 'index 1')),
+    (0.0, (0.0, float('nan'), 0.0), INERTIA, NonFiniteError, ('payload.com', 'index 1')),
     (1.0, COM, INERTIA[:5], DimensionError, ('payload.inertia', 'expected length 6')),
     (0.0, COM, INERTIA[:5], DimensionError, ('payload.inertia', 'expected length 6')),
-    (1.0, COM, (0.01, 0.0, 0.0, float('nan'), 0.0, 0.01), InvalidParameterError,
-     ('payload.inertia', 'finite')),
+    (1.0, COM, (0.01, 0.0, 0.0, float('nan'), 0.0, 0.01), NonFiniteError,
+     ('payload.inertia', 'index 3')),
     (1.0, COM, (0.01, 0.0, 0.0, -0.01, 0.0, 0.01), InvalidParameterError,
      ('payload.inertia', 'positive semi-definite')),
     (1.0, COM, (0.01, 0.02, 0.0, 0.01, 0.0, 0.01), InvalidParameterError,
