@@ -27,9 +27,71 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from manip_dynamics.core import robot_model
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import NonFiniteError
+
+
+def is_coordinate_joint(joint):
+    """Say whether a Pinocchio joint model is usable as one generalized coordinate."""
+    if joint.nv != 1:
+        return False
+    return joint.nq == 1 or is_continuous(joint)
+
+
+def is_continuous(joint):
+    """Say whether a joint is an unbounded revolute joint (nq = 2: cos, sin)."""
+    return joint.nq == 2 and joint.nv == 1
+
+
+def coordinate_map(model, joints):
+    """Index arrays that turn per-joint scalars into Pinocchio's q and v.
+
+    Returns:
+        dict with ``v_index`` (model v index of each joint, in ``joints``
+        order), ``q_scalar`` / ``q_scalar_src`` (q slots filled directly and
+        the joint each comes from) and ``q_cos``, ``q_sin``, ``q_angle_src``
+        for continuous joints.
+    """
+    v_index = np.empty(len(joints), dtype=np.intp)
+    q_scalar, q_scalar_src, q_cos, q_sin, q_angle_src = [], [], [], [], []
+    for i, name in enumerate(joints):
+        joint = model.joints[model.getJointId(name)]
+        v_index[i] = joint.idx_v
+        if is_continuous(joint):
+            q_cos.append(joint.idx_q)
+            q_sin.append(joint.idx_q + 1)
+            q_angle_src.append(i)
+        else:
+            q_scalar.append(joint.idx_q)
+            q_scalar_src.append(i)
+    as_index = np.asarray
+    return {
+        'v_index': v_index,
+        'q_scalar': as_index(q_scalar, dtype=np.intp),
+        'q_scalar_src': as_index(q_scalar_src, dtype=np.intp),
+        'q_cos': as_index(q_cos, dtype=np.intp),
+        'q_sin': as_index(q_sin, dtype=np.intp),
+        'q_angle_src': as_index(q_angle_src, dtype=np.intp),
+    }
+
+
+def position_limits(model, joints):
+    """Return (lower, upper) position limits [rad or m] of ``joints`` (+-inf if none).
+
+    Args:
+        model: A Pinocchio model.
+        joints: Joint names, in the order of the result.
+    """
+    lower = np.empty(len(joints))
+    upper = np.empty(len(joints))
+    for i, name in enumerate(joints):
+        joint = model.joints[model.getJointId(name)]
+        if is_continuous(joint):
+            lower[i], upper[i] = -np.inf, np.inf
+        else:
+            lower[i] = model.lowerPositionLimit[joint.idx_q]
+            upper[i] = model.upperPositionLimit[joint.idx_q]
+    return lower, upper
 
 
 class JointCoordinates:
@@ -49,7 +111,7 @@ class JointCoordinates:
     def __init__(self, model: pin.Model, joints):
         self.joints = tuple(joints)
         self.n = len(self.joints)
-        cmap = robot_model.coordinate_map(model, self.joints)
+        cmap = coordinate_map(model, self.joints)
         self.perm = cmap['v_index']
         self.identity = bool(np.array_equal(self.perm, np.arange(self.n)))
         self._cmap = cmap

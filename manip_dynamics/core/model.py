@@ -35,12 +35,10 @@ from manip_dynamics.core import estimation
 from manip_dynamics.core import robot_model
 from manip_dynamics.core import terms as terms_module
 from manip_dynamics.core.coordinates import JointCoordinates
+from manip_dynamics.core.coordinates import position_limits
 from manip_dynamics.core.errors import UnknownFrameError
 from manip_dynamics.core.friction import as_coefficients
-from manip_dynamics.core.payload import merged_inertia
-from manip_dynamics.core.payload import NO_PAYLOAD
-from manip_dynamics.core.payload import spatial_inertia
-from manip_dynamics.core.payload import validate_payload
+from manip_dynamics.core.payload import PayloadMount
 from manip_dynamics.core.terms import DynamicsTerms
 from manip_dynamics.core.terms import FULL_PLAN
 from manip_dynamics.core.terms import TermPlan
@@ -91,11 +89,7 @@ class DynamicsModel:
             if f.parentJoint == 0 and np.allclose(f.placement.rotation, np.eye(3)))
         self.coordinates = JointCoordinates(self._model, joints)
         self.gravity = gravity
-        ee = self._model.frames[self._ee_frame]
-        self._payload_joint = ee.parentJoint
-        self._payload_placement = ee.placement
-        self._body_inertia = self._model.inertias[ee.parentJoint].copy()
-        self._payload = NO_PAYLOAD
+        self._mount = PayloadMount(self._model, self._ee_frame)
 
     # -- construction -----------------------------------------------------------------
 
@@ -174,16 +168,7 @@ class DynamicsModel:
     @property
     def position_limits(self):
         """(lower, upper) joint position limits [rad or m] in joint order (+-inf if none)."""
-        lower = np.empty(self._n)
-        upper = np.empty(self._n)
-        for i, name in enumerate(self._joints):
-            joint = self._model.joints[self._model.getJointId(name)]
-            if robot_model.is_continuous(joint):
-                lower[i], upper[i] = -np.inf, np.inf
-            else:
-                lower[i] = self._model.lowerPositionLimit[joint.idx_q]
-                upper[i] = self._model.upperPositionLimit[joint.idx_q]
-        return lower, upper
+        return position_limits(self._model, self._joints)
 
     @property
     def gravity(self) -> np.ndarray:
@@ -323,7 +308,7 @@ class DynamicsModel:
         A :class:`~manip_dynamics.core.payload.Payload`; com and inertia in the
         end-effector frame, inertia as (ixx, ixy, ixz, iyy, iyz, izz) about the CoM.
         """
-        return self._payload
+        return self._mount.payload
 
     def set_payload(self, mass, com=(0.0, 0.0, 0.0), inertia=(0.0,) * 6):
         """Attach a payload to the end-effector body, replacing any previous one.
@@ -336,11 +321,7 @@ class DynamicsModel:
         Raises:
             DynamicsError: a non-physical payload (the model is then unchanged).
         """
-        payload = validate_payload(mass, com, inertia)
-        merged = merged_inertia(self._body_inertia, self._payload_placement,
-                                spatial_inertia(payload))
-        self._model.inertias[self._payload_joint] = merged
-        self._payload = payload
+        self._mount.attach(mass, com, inertia)
 
     def forward_dynamics(self, q, qd, tau, h_e=None, wrench_frame=None,
                          friction=None) -> np.ndarray:

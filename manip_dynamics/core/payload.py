@@ -175,6 +175,39 @@ def merged_inertia(body_inertia, frame_placement, payload):
     return body_inertia + frame_placement.act(payload)
 
 
+class PayloadMount:
+    """The body of a Pinocchio model that carries the end-effector frame, and its payload.
+
+    Attaching a payload writes the body's own inertia plus the payload's (moved from the
+    end-effector frame to the body's joint frame) into the model: every term then is
+    that of the URDF with the payload welded to the end-effector link.
+
+    Args:
+        model: The Pinocchio model (its inertias are changed in place).
+        frame_id: The end-effector frame's id.
+    """
+
+    def __init__(self, model: pin.Model, frame_id: int):
+        frame = model.frames[frame_id]
+        self._model = model
+        self._joint = frame.parentJoint
+        self._placement = frame.placement
+        self._body = model.inertias[frame.parentJoint].copy()
+        self.payload = NO_PAYLOAD
+
+    def attach(self, mass, com=ZERO_COM, inertia=ZERO_INERTIA) -> Payload:
+        """Validate and attach a payload (mass 0: none), replacing any previous one.
+
+        Raises:
+            DynamicsError: a non-physical payload (the model is then unchanged).
+        """
+        payload = validate_payload(mass, com, inertia)
+        self._model.inertias[self._joint] = merged_inertia(self._body, self._placement,
+                                                           spatial_inertia(payload))
+        self.payload = payload
+        return payload
+
+
 def combine_point_masses(m0: float, c0: Sequence[float], m1: float,
                          c1: Sequence[float]) -> Tuple[float, np.ndarray]:
     """Return (m, c) of two masses carried together: m = m0 + m1, c = (m0 c0 + m1 c1) / m.

@@ -67,6 +67,9 @@ import numpy as np
 import pinocchio as pin
 
 from manip_dynamics.core import structure
+from manip_dynamics.core.coordinates import coordinate_map
+from manip_dynamics.core.coordinates import is_continuous
+from manip_dynamics.core.coordinates import is_coordinate_joint
 from manip_dynamics.core.errors import InvalidParameterError
 from manip_dynamics.core.errors import ModelLoadError
 from manip_dynamics.core.errors import ModelTooLargeError
@@ -212,18 +215,6 @@ def _build(urdf, source):
         return pin.buildModelFromXML(urdf)
     except (RuntimeError, ValueError) as err:
         raise ModelLoadError(source, f'Pinocchio rejected the URDF: {err}') from err
-
-
-def is_coordinate_joint(joint):
-    """Say whether a Pinocchio joint model is usable as one generalized coordinate."""
-    if joint.nv != 1:
-        return False
-    return joint.nq == 1 or is_continuous(joint)
-
-
-def is_continuous(joint):
-    """Say whether a joint is an unbounded revolute joint (nq = 2: cos, sin)."""
-    return joint.nq == 2 and joint.nv == 1
 
 
 def check_joints(model, joints):
@@ -374,35 +365,3 @@ def load_robot(urdf: str, source: str = 'robot_description', joints=None,
     return LoadedRobot(model=model, data=data, joints=joints, base_frame=tree.root,
                        end_effector_frame=ee_name, end_effector_frame_id=ee_id,
                        locked_joint_positions=positions)
-
-
-def coordinate_map(model, joints):
-    """Index arrays that turn per-joint scalars into Pinocchio's q and v.
-
-    Returns:
-        dict with ``v_index`` (model v index of each joint, in ``joints``
-        order), ``q_scalar`` / ``q_scalar_src`` (q slots filled directly and
-        the joint each comes from) and ``q_cos``, ``q_sin``, ``q_angle_src``
-        for continuous joints.
-    """
-    v_index = np.empty(len(joints), dtype=np.intp)
-    q_scalar, q_scalar_src, q_cos, q_sin, q_angle_src = [], [], [], [], []
-    for i, name in enumerate(joints):
-        joint = model.joints[model.getJointId(name)]
-        v_index[i] = joint.idx_v
-        if is_continuous(joint):
-            q_cos.append(joint.idx_q)
-            q_sin.append(joint.idx_q + 1)
-            q_angle_src.append(i)
-        else:
-            q_scalar.append(joint.idx_q)
-            q_scalar_src.append(i)
-    as_index = np.asarray
-    return {
-        'v_index': v_index,
-        'q_scalar': as_index(q_scalar, dtype=np.intp),
-        'q_scalar_src': as_index(q_scalar_src, dtype=np.intp),
-        'q_cos': as_index(q_cos, dtype=np.intp),
-        'q_sin': as_index(q_sin, dtype=np.intp),
-        'q_angle_src': as_index(q_angle_src, dtype=np.intp),
-    }
