@@ -28,6 +28,8 @@ position is its angle [rad] (see :mod:`manip_dynamics.core.coordinates`).
 A model is not thread-safe: it reuses one Data object, so use one model per thread.
 """
 
+import types
+
 import numpy as np
 import pinocchio as pin
 
@@ -84,6 +86,7 @@ class DynamicsModel:
         self._frames = {f.name: i for i, f in enumerate(self._model.frames)}
         self._ee_frame = robot.end_effector_frame_id
         self._ee_name = robot.end_effector_frame
+        self._locked = types.MappingProxyType(dict(robot.locked_joint_positions))
         self._base_aligned = frozenset(
             i for i, f in enumerate(self._model.frames)
             if f.parentJoint == 0 and np.allclose(f.placement.rotation, np.eye(3)))
@@ -139,6 +142,11 @@ class DynamicsModel:
     def end_effector_frame(self) -> str:
         """Name of the frame whose origin h_e acts at."""
         return self._ee_name
+
+    @property
+    def locked_joint_positions(self):
+        """Position [rad or m] of every locked joint (mimic joints included), by name."""
+        return self._locked
 
     @property
     def end_effector_frame_id(self) -> int:

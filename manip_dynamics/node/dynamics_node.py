@@ -47,7 +47,6 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from manip_dynamics.core.errors import DynamicsError
-from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.node import diagnostics
 from manip_dynamics.node import runtime
 from manip_dynamics.node import served_model
@@ -102,7 +101,7 @@ class DynamicsNode(Node):
                                         snapshot.publish_task_space_inertia})
         self.server = SampleServer(self.outputs, self.wrench, self.reference, self.stats,
                                    self.log)
-        self.server.served = served
+        self.server.use(served)
         self.create_subscription(JointState, 'joint_states', self._on_joint_state,
                                  JOINT_STATE_QOS)
         self.create_subscription(WrenchStamped, '~/external_wrench',
@@ -198,17 +197,22 @@ class DynamicsNode(Node):
                              f'{latch.topic} messages rejected so far)')
 
     def _on_description(self, msg):
+        parameters = self.parameters
         try:
-            model = DynamicsModel.from_urdf(
-                msg.data, **served_model.model_options(self.parameters))
-            served = ServedModel(model, self.parameters.override('command_joints'))
-            served.configure(self.parameters.snapshot)
+            model, notes = served_model.load_description(
+                msg.data, served_model.model_options(parameters))
+            served = ServedModel(model, parameters.override('command_joints'))
+            notes += [f'{name} is zeros (it had values for another robot)'
+                      for name in parameters.adopt(model, served.parameter_values())]
+            served.configure(parameters.snapshot)
         except DynamicsError as err:
             self.get_logger().error(f'robot_description topic rejected, keeping the current '
                                     f'model: {err}')
             return
-        self.parameters.model_loaded(model)
-        self.server.served = served
+        self.server.use(served)
+        if notes:
+            self.get_logger().warning(f'new robot_description: {"; ".join(notes)}; set them '
+                                      'again for its joints')
         self._log_ready(served)
 
     def _on_parameters(self, snapshot, names):
@@ -221,7 +225,11 @@ class DynamicsNode(Node):
             self.get_logger().error(f'parameters {names} not applied: {err}')
 
     def _check_stale(self):
-        self.staleness.check(self.stats, self.server.served, time.monotonic())
+        now = time.monotonic()
+        served = self.server.served
+        self.staleness.check(self.stats, served, now)
+        if served is not None:
+            self.wrench.expire(now, served.params.wrench_timeout)
 
     def _publish_diagnostics(self):
         msg = diagnostics.report(self.get_fully_qualified_name(), time.monotonic(),

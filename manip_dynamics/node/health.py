@@ -46,6 +46,7 @@ class SampleStats:
     def __init__(self, now):
         self.accepted = 0
         self.rejected = dict.fromkeys(REJECT_REASONS, 0)
+        self.skipped = {}
         self.last_sample = None
         self._window_start = now
         self._window_count = 0
@@ -70,6 +71,10 @@ class SampleStats:
         """Record a rejected sample."""
         self.rejected[reason] += 1
 
+    def skip(self, topic):
+        """Record an optional output that could not be built for an accepted sample."""
+        self.skipped[topic] = self.skipped.get(topic, 0) + 1
+
     def report(self, now):
         """Return the window's figures (rate [Hz], compute mean/max [µs]) and start a new one."""
         span = max(now - self._window_start, 1e-9)
@@ -84,6 +89,8 @@ class SampleStats:
         }
         for reason, value in self.rejected.items():
             figures[f'rejected.{reason}'] = value
+        for topic, value in self.skipped.items():
+            figures[f'skipped.{topic[2:]}'] = value
         self._window_start = now
         self._window_count = 0
         self._compute_sum = 0.0

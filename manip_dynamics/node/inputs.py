@@ -17,7 +17,9 @@
 A latch validates each message against the served model and keeps the last valid one
 for the samples that follow; an invalid message is rejected (counted, with a reason the
 node logs) and the previous value stays. A latched value belongs to the model it was
-resolved for (frame ids, joint order): after a model swap it is not used again.
+resolved for (frame ids, joint order): after a model swap it is not used again. A wrench
+that has expired (older than ``wrench_timeout``) is dropped for good: raising the timeout
+later does not bring it back.
 """
 
 import numpy as np
@@ -91,7 +93,13 @@ class WrenchLatch:
             return None, None
         if timeout == 0.0 or now - self.received_at <= timeout:
             return self._wrench
+        self._wrench = None  # expired: a fact about this message, whatever the timeout later
         return None, None
+
+    def expire(self, now, timeout):
+        """Drop the latched wrench if it is older than ``timeout`` (0: never) now."""
+        if self._wrench is not None and timeout != 0.0 and now - self.received_at > timeout:
+            self._wrench = None
 
 
 class ReferenceLatch:

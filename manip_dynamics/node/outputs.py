@@ -46,6 +46,7 @@ from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 from manip_dynamics.core import estimation
+from manip_dynamics.core.checks import is_positive_definite
 from manip_dynamics.core.terms import DynamicsTerms
 from manip_dynamics.core.terms import TermPlan
 
@@ -57,6 +58,11 @@ OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
 REFRESH_S = 0.25
 #: ... and on the first sample after a pause longer than this [s].
 IDLE_S = 0.02
+#: Why an output that solves with B is skipped for a sample.
+SINGULAR_B = ('{topic} not published: B(q) is not positive definite at this state (a joint '
+              'moves no mass here: give it armature or lock it)')
+#: Why an output whose result overflowed is skipped for a sample.
+NOT_FINITE = '{topic} not published: the result is not finite (inputs too large)'
 
 
 def matrix_layout(msg, n, m):
@@ -209,10 +215,14 @@ def _task_space_inertia(served):
     data = bind(msg, 'data', 36).reshape(6, 6)
 
     def fill(terms, sample):
+        if not is_positive_definite(terms.B):
+            return SINGULAR_B.format(topic='~/task_space_inertia')
         Lambda = estimation.task_space_inertia(model, terms.q, B=terms.B, J=terms.J)
         if Lambda is None:
             return ('~/task_space_inertia not published: J has no full row rank here '
                     f'({model.n} joints, or a singular configuration)')
+        if not np.isfinite(Lambda).all():
+            return NOT_FINITE.format(topic='~/task_space_inertia')
         np.copyto(data, Lambda)
         return True
     return msg, fill
@@ -230,9 +240,13 @@ def _forward_acceleration(served):
     model = served.model
 
     def fill(terms, sample):
+        if not is_positive_definite(terms.B):
+            return SINGULAR_B.format(topic='~/forward_acceleration')
         h = terms.h_e if terms.external.any() else None
         qdd = estimation.forward_dynamics(model, terms.q, terms.qd, sample.tau_meas, h, None,
                                           served.friction)
+        if not np.isfinite(qdd).all():
+            return NOT_FINITE.format(topic='~/forward_acceleration')
         positions[:] = terms.q
         velocities[:] = terms.qd
         accelerations[:] = qdd
@@ -245,7 +259,10 @@ def _estimated_external_torques(served):
     effort = bind(msg, 'effort', served.model.n)
 
     def fill(terms, sample):
-        effort[:] = sample.tau_ext
+        tau_ext = sample.tau_ext
+        if not np.isfinite(tau_ext).all():
+            return NOT_FINITE.format(topic='~/estimated_external_torques')
+        effort[:] = tau_ext
         return True
     return msg, fill
 
@@ -257,6 +274,8 @@ def _estimated_wrench(served):
 
     def fill(terms, sample):
         h = estimation.estimate_wrench(terms.J, sample.tau_ext)
+        if not np.isfinite(h).all():
+            return NOT_FINITE.format(topic='~/estimated_wrench')
         msg.header.stamp = sample.header.stamp
         f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in h)
         return True
@@ -273,7 +292,7 @@ OUTPUTS = (
            enabled_by='publish_jacobian'),
     Output('~/task_space_inertia', Float64MultiArray, _terms('B', 'J'), _task_space_inertia,
            enabled_by='publish_task_space_inertia'),
-    Output('~/forward_acceleration', JointTrajectory, _terms(), _forward_acceleration,
+    Output('~/forward_acceleration', JointTrajectory, _terms('B'), _forward_acceleration,
            needs_efforts=True),
     Output('~/estimated_external_torques', JointState, _terms('tau'),
            _estimated_external_torques, needs_efforts=True),

@@ -86,7 +86,9 @@ class ParameterManager:
         self._on_change = on_change
         self._values = {}
         self._joints = None
+        self._model = None
         self._declaring = True
+        self._adopting = False
         self.snapshot = None
         overrides = node._parameter_overrides  # rclpy's start-up values, before declaration
         for name, param in list(overrides.items()):
@@ -127,6 +129,7 @@ class ParameterManager:
             ConfigurationError: naming the first invalid parameter.
         """
         self._joints = tuple(model.joint_names) if model is not None else None
+        self._model = model
         given = {}
         for name in self._node._parameter_overrides:
             if self.schema.spec(name) is not None:
@@ -163,9 +166,66 @@ class ParameterManager:
         self.snapshot = self.schema.snapshot(self._values)
         return self.snapshot
 
-    def model_loaded(self, model):
-        """Make a newly loaded model (robot_description topic) the validation context."""
+    def adopt(self, model, values):
+        """Make a model loaded from the robot_description topic current for the parameters.
+
+        The read-only model parameters take the values the model uses (in topic mode they
+        had none before the first model); a runtime per-joint parameter sized for another
+        robot is reset to zeros. The snapshot is rebuilt without calling ``on_change``
+        (the caller configures the new model with it).
+
+        Args:
+            model: The new DynamicsModel.
+            values: {name: value} of the read-only model parameters
+                (:meth:`ServedModel.parameter_values`).
+
+        Returns:
+            The names of the per-joint parameters reset to zeros because they did not fit.
+
+        Raises:
+            ConfigurationError: the parameters could not be updated.
+        """
         self._joints = tuple(model.joint_names)
+        self._model = model
+        n = model.n
+        updates = dict(values)
+        reset = []
+        for spec in self.schema.specs:
+            if spec.read_only or 'per_joint' not in validators.custom_names(spec):
+                continue
+            current = self._values.get(spec.name)
+            if current is None or len(current) != n:
+                updates[spec.name] = [0.0] * n
+                if current is not None and any(current):
+                    reset.append(spec.name)
+        params = [Parameter(name, PARAMETER_TYPES[self.schema.spec(name).type], value)
+                  for name, value in updates.items()
+                  if not _same(value, self._values.get(name))]
+        if params:
+            node = self._node
+            descriptors = {p.name: node.describe_parameter(p.name) for p in params}
+            self._adopting = True
+            try:
+                # The only rclpy call that sets read-only parameters after declaration.
+                result = node._set_parameters_atomically_common(params, descriptors)
+            finally:
+                self._adopting = False
+            if not result.successful:
+                raise ConfigurationError(f'parameters of the new model: {result.reason}')
+        self.snapshot = self.schema.snapshot(self._values)
+        return reset
+
+    def is_model_value(self, name, value):
+        """Say whether an undeclared locked joint position is what the model already has.
+
+        ``ros2 param load`` of a config into a node started without it sends such values.
+        """
+        spec = self.schema.spec(name)
+        model = self._model
+        if spec is None or not spec.is_pattern or not spec.read_only or model is None:
+            return False
+        locked = model.locked_joint_positions.get(name[len(spec.prefix):])
+        return locked is not None and isinstance(value, float) and locked == value
 
     def _default(self, spec, model):
         if model is not None:
@@ -203,10 +263,17 @@ class ParameterManager:
         for p in parameters:
             if p.name in changed:
                 self._values[p.name] = p.value
-        if self._declaring or not changed:
+        if self._declaring or self._adopting or not changed:
             return
         self.snapshot = self.schema.snapshot(self._values)
         self._on_change(self.snapshot, changed)
+
+
+def _same(a, b):
+    """Say whether two parameter values are equal (arrays compare element by element)."""
+    if isinstance(a, (list, tuple)) or hasattr(a, 'tolist'):
+        return b is not None and list(a) == list(b)
+    return a == b
 
 
 class AtomicParameterService(ParameterService):
@@ -215,19 +282,42 @@ class AtomicParameterService(ParameterService):
     rclpy applies each parameter of a set_parameters request on its own, so a
     request mixing a valid and an invalid value would half-apply. Here the
     request is applied atomically: either every value is set, or none is and
-    every result carries the reason.
+    every result carries the reason. A read-only parameter given with its current
+    value is not a change (``ros2 param load`` of a dump or of the node's own
+    config file sends every parameter), and a malformed value (an unknown
+    ParameterValue type) is refused with a reason instead of ending the node.
     """
 
     def _set_parameters_callback(self, request, response):
         node = self._get_node()
-        params = [Parameter.from_parameter_msg(p) for p in request.parameters]
         try:
-            result = node.set_parameters_atomically(params)
-        except ParameterNotDeclaredException as err:
-            result = SetParametersResult(successful=False, reason=str(err))
+            params = [Parameter.from_parameter_msg(p) for p in request.parameters]
+        except (ValueError, TypeError, AttributeError) as err:
+            reason = f'nothing in this request was applied: malformed parameter value ({err})'
+            response.results = [SetParametersResult(successful=False, reason=reason)
+                                for _ in request.parameters]
+            return response
+        changes = [p for p in params if not self._unchanged_read_only(node, p)]
+        result = SetParametersResult(successful=True)
+        if changes:
+            try:
+                result = node.set_parameters_atomically(changes)
+            except ParameterNotDeclaredException as err:
+                result = SetParametersResult(successful=False, reason=str(err))
         for _ in params:
             response.results.append(SetParametersResult(
                 successful=result.successful,
                 reason=result.reason if result.successful else
                 f'nothing in this request was applied: {result.reason}'))
         return response
+
+    @staticmethod
+    def _unchanged_read_only(node, param):
+        """Say whether ``param`` sets a read-only parameter to the value it has."""
+        if node.has_parameter(param.name):
+            descriptor = node.describe_parameter(param.name)
+            current = node.get_parameter(param.name)
+            return descriptor.read_only and current.type_ == param.type_ and \
+                _same(current.value, param.value)
+        manager = getattr(node, 'parameters', None)
+        return manager is not None and manager.is_model_value(param.name, param.value)

@@ -63,6 +63,11 @@ class SampleServer:
         self.log = log
         self._sample = Sample()
 
+    def use(self, served):
+        """Serve ``served`` from the next sample on; forget what belonged to the old model."""
+        self.served = served
+        self.last_state = None
+
     def serve(self, msg):
         """Serve one JointState; return True if it was accepted and published."""
         served = self.served
@@ -112,8 +117,13 @@ class SampleServer:
             if needs_efforts and tau_meas is None:
                 continue
             if fill is not None:
-                outcome = fill(terms, sample)
+                try:
+                    outcome = fill(terms, sample)
+                except Exception as err:  # noqa: B902 - an optional output must not take
+                    # the others (and ~/torques) down: skip it for this sample, count it
+                    outcome = f'{topic} not published: {type(err).__name__}: {err}'
                 if outcome is not True:
+                    self.stats.skip(topic)
                     self.log.warning(topic, outcome)
                     continue
             if stamped:

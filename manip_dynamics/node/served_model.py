@@ -28,6 +28,7 @@ import numpy as np
 
 from manip_dynamics.core.acceleration import VelocityDifferentiator
 from manip_dynamics.core.errors import ConfigurationError
+from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.errors import UnknownJointError
 from manip_dynamics.core.friction import Friction
@@ -57,6 +58,28 @@ def model_options(parameters):
     armature = parameters.override('armature')
     return {'joints': joints or None, 'locked_joint_positions': locked,
             'end_effector_frame': ee or None, 'armature': armature or None}
+
+
+def load_description(urdf, options):
+    """Load a robot_description received on the topic, with the model parameters.
+
+    A start-up ``armature`` sized for another robot does not refuse the new one: the
+    model is loaded without it.
+
+    Returns:
+        (model, notes): the DynamicsModel and what was dropped, for the log.
+
+    Raises:
+        DynamicsError: the description cannot be served.
+    """
+    try:
+        return DynamicsModel.from_urdf(urdf, **options), []
+    except DimensionError as err:
+        if options.get('armature') is None or not str(err).startswith('armature'):
+            raise
+        model = DynamicsModel.from_urdf(urdf, **dict(options, armature=None))
+        return model, [f'armature (start-up value {list(options["armature"])} has '
+                       f'{len(options["armature"])} entries for {model.n} joints) is zeros']
 
 
 def load(parameter, factory, source, options):
@@ -136,6 +159,14 @@ class ServedModel:
         self.friction = None
         self.terms = None
         self.messages = outputs.allocate(self)
+
+    def parameter_values(self):
+        """Return the values of the read-only model parameters that this model uses."""
+        model = self.model
+        return {'joints': list(model.joint_names),
+                'end_effector_frame': model.end_effector_frame,
+                'armature': [float(a) for a in model.armature],
+                'command_joints': list(self.command_joints)}
 
     def configure(self, params):
         """Apply a parameter snapshot (gravity, payload, friction, filter), between samples.
