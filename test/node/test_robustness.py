@@ -1,0 +1,299 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Regressions of issue #13: ways a real ROS graph broke the node, each reproduced.
+
+Numbers in the test names are the issue's items. In-process tests call the node's
+callbacks directly (test/node/inprocess.py); the others run a real node over DDS.
+"""
+
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+import numpy as np
+import pytest
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterValue
+from rcl_interfaces.srv import SetParameters
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectoryPoint
+import yaml
+
+from checks import planar_arm_urdf
+from inprocess import InProcessNode
+from inprocess import state
+from manip_dynamics import DynamicsModel
+from manip_dynamics.core.robot_model import urdf_from_file
+from manip_dynamics.core.robot_model import urdf_path_from_robot_name
+from manip_dynamics.node.outputs import OUTPUTS
+from ros_harness import joint_state
+from ros_harness import REPO
+from ros_harness import Session
+from ros_harness import topic
+from ros_harness import wrench
+
+PANDA = [f'panda_joint{i}' for i in range(1, 8)]
+EXTRAS = [o.topic for o in OUTPUTS if o.topic != '~/torques']
+DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: Two joints whose second link is a thin rod along y through both axes: B(q) is
+#: positive definite except at q2 = +-pi/2, where the rod lies along joint 1's axis.
+ROD_URDF = """<?xml version="1.0"?>
+<robot name="rod">
+  <link name="base"/>
+  <link name="link1"/>
+  <link name="rod">
+    <inertial><origin xyz="0 0 0"/><mass value="1.0"/>
+      <inertia ixx="0.1" ixy="0" ixz="0" iyy="0" iyz="0" izz="0.1"/></inertial>
+  </link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="link1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="link1"/><child link="rod"/>
+    <axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+</robot>
+"""
+
+
+@pytest.fixture(scope='module')
+def context():
+    """A private rclpy Context for in-process nodes."""
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def all_finite(msg):
+    """Say whether every float of a published message is finite."""
+    if isinstance(msg, JointState):
+        return all(np.isfinite(a).all() for a in (msg.position, msg.velocity, msg.effort))
+    if isinstance(msg, Float64MultiArray):
+        return bool(np.isfinite(msg.data).all())
+    if isinstance(msg, JointTrajectory):
+        p = msg.points[0]
+        return all(np.isfinite(a).all() for a in (p.positions, p.velocities, p.accelerations))
+    if isinstance(msg, WrenchStamped):
+        f, m = msg.wrench.force, msg.wrench.torque
+        return bool(np.isfinite([f.x, f.y, f.z, m.x, m.y, m.z]).all())
+    return True
+
+
+def test_1_an_optional_output_that_cannot_be_computed_never_stops_torques(context):
+    """1-DoF model, every extra subscribed, efforts: ~/torques for every sample."""
+    node = InProcessNode(context, subscribed=EXTRAS, robot_model='panda',
+                         joints=['panda_joint1'])
+    try:
+        for k, q in enumerate(np.linspace(-1.0, 1.0, 5)):
+            out = node.sample(state(['panda_joint1'], [q], [0.3], [1.5], (k, 0)))
+            assert '~/torques' in out, f'sample {k}: no ~/torques'
+            assert '~/task_space_inertia' not in out  # cannot exist with one joint
+            assert all(all_finite(m) for m in out.values())
+        skipped = node.node.stats.skipped
+        assert skipped.get('~/task_space_inertia') == 5, skipped
+    finally:
+        node.close()
+
+
+def test_1_a_fill_that_raises_is_skipped_and_counted(context):
+    """Whatever an optional output raises, the others and ~/torques are published."""
+    node = InProcessNode(context, subscribed=['~/jacobian', '~/gravity_torques'],
+                         robot_model='panda')
+    try:
+        served = node.node.server.served
+        msg, _ = served.messages['~/jacobian']
+
+        def broken(terms, sample):
+            raise np.linalg.LinAlgError('SVD did not converge')
+        served.messages['~/jacobian'] = (msg, broken)
+        node.node.outputs._active = None  # rebuild the active entries with the broken fill
+        out = node.sample(state(PANDA, np.zeros(7)))
+        assert set(out) == {'~/gravity_torques', '~/torques'}
+        assert node.node.stats.skipped == {'~/jacobian': 1}
+    finally:
+        node.close()
+
+
+def test_2_a_singular_inertia_matrix_skips_what_solves_with_it(context):
+    """At q2 = pi/2 of the rod arm B is singular: no forward dynamics, never NaN."""
+    node = InProcessNode(context, subscribed=EXTRAS, robot_description=ROD_URDF)
+    try:
+        regular = node.sample(state(['j1', 'j2'], [0.2, 0.3], [0.1, 0.1], [0.5, -0.2]))
+        assert '~/forward_acceleration' in regular
+        singular = node.sample(state(['j1', 'j2'], [0.2, math.pi / 2], [0.1, 0.1],
+                                     [0.5, -0.2], (2, 0)))
+        assert '~/torques' in singular and '~/forward_acceleration' not in singular
+        assert all(all_finite(m) for m in singular.values())
+        assert node.node.stats.skipped['~/forward_acceleration'] == 1
+    finally:
+        node.close()
+
+
+def test_3_huge_finite_efforts_never_publish_nan_or_inf(context):
+    """Efforts of 1e308: every published output is finite; the estimates are skipped."""
+    node = InProcessNode(context, subscribed=EXTRAS, robot_model='panda')
+    try:
+        for k, effort in enumerate((1e308, -1e308, 1.7e308)):
+            out = node.sample(state(PANDA, np.full(7, 0.2), np.full(7, 0.1),
+                                    np.full(7, effort), (k, 0)))
+            assert '~/torques' in out
+            bad = [t for t, m in out.items() if not all_finite(m)]
+            assert not bad, f'non-finite values published on {bad}'
+    finally:
+        node.close()
+
+
+def test_6_an_expired_wrench_does_not_come_back(context):
+    """A wrench older than wrench_timeout stays expired when the timeout is set to 0."""
+    node = InProcessNode(context, subscribed=['~/external_torques'], robot_model='panda',
+                         wrench_timeout=0.1)
+    try:
+        msg = WrenchStamped()
+        msg.header.frame_id = 'panda_link0'
+        msg.wrench.force.z = -20.0
+        node.node._on_wrench(msg)
+        applied = node.sample(state(PANDA, np.full(7, 0.3)))
+        assert np.any(applied['~/external_torques'].effort)
+        deadline = time.monotonic() + 0.15
+        while time.monotonic() < deadline:  # the wrench ages past its timeout
+            time.sleep(0.01)
+        node.node._check_stale()  # the periodic check notices the expiry on its own
+        result = node.node.set_parameters([Parameter('wrench_timeout', value=0.0)])
+        assert result[0].successful
+        again = node.sample(state(PANDA, np.full(7, 0.3), stamp=(2, 0)))
+        assert not np.any(again['~/external_torques'].effort), 'an expired wrench came back'
+    finally:
+        node.close()
+
+
+def test_4_a_malformed_parameter_value_is_refused_and_the_node_keeps_serving():
+    """set_parameters with ParameterValue.type = 42: a reason, no crash."""
+    session = Session({'robot_model': 'panda'}, namespace='malformed')
+    try:
+        client = session.service(SetParameters, 'set_parameters')
+        request = SetParameters.Request(parameters=[
+            ParameterMsg(name='wrench_timeout', value=ParameterValue(type=42))])
+        results = session.call(client, request).results
+        assert len(results) == 1 and not results[0].successful
+        assert 'malformed' in results[0].reason, results[0].reason
+        session.publish_until_output(joint_state(PANDA, np.zeros(7)))
+        assert session.node.alive()
+        assert session.set_parameters(wrench_timeout=2.0)[0].successful
+    finally:
+        assert session.close() == 0, session.node.output()
+
+
+def config_parameters(path):
+    """Flatten a --params-file's ros__parameters into (name, value) pairs."""
+    with open(path, encoding='utf-8') as stream:
+        (_, section), = yaml.safe_load(stream).items()
+    flat = []
+
+    def walk(tree, prefix):
+        for key, value in tree.items():
+            if isinstance(value, dict):
+                walk(value, f'{prefix}{key}.')
+            else:
+                flat.append((f'{prefix}{key}', value))
+    walk(section['ros__parameters'], '')
+    return flat
+
+
+def test_9_loading_a_parameter_file_into_a_running_node_applies_it():
+    """ros2 param load of config/panda.yaml (read-only values unchanged) applies the rest."""
+    config = f'{REPO}/config/panda.yaml'
+    session = Session({'robot_model': 'panda'}, namespace='load')
+    try:
+        request = {name.replace('.', '__'): value for name, value in config_parameters(config)}
+        request['wrench_timeout'] = 7.0  # one runtime change among the unchanged values
+        results = session.set_parameters(**request)
+        assert all(r.successful for r in results), {r.reason for r in results}
+        assert session.get_parameters('wrench_timeout') == [7.0]
+        changed = session.set_parameters(joints=PANDA[:3], wrench_timeout=1.0)
+        assert not any(r.successful for r in changed), 'a read-only change was accepted'
+        assert session.get_parameters('wrench_timeout') == [7.0]
+    finally:
+        assert session.close() == 0, session.node.output()
+
+
+def test_5_10_a_model_swap_owns_everything_sized_for_the_model():
+    """Topic mode: parameters get the model's values; a new robot drops the old state."""
+    panda = urdf_from_file(urdf_path_from_robot_name('panda'))
+    session = Session({'use_robot_description_topic': True, 'wrench_timeout': 0.0,
+                       'acceleration_source': 'topic', 'diagnostics_period': 0.2,
+                       'friction': {'viscous': [0.1] * 7}}, namespace='swap')
+    session.probe.subscribe('/diagnostics', DiagnosticArray)
+    description = session.probe.publisher('/swap/robot_description', String, DESCRIPTION_QOS)
+    try:
+        description.publish(String(data=panda))
+        core = DynamicsModel.from_urdf(panda)
+        session.publish_until_output(joint_state(PANDA, np.full(7, 0.2)))
+        names = ('joints', 'end_effector_frame', 'armature', 'command_joints',
+                 'friction.viscous', 'friction.coulomb')
+        joints, ee, armature, command, viscous, coulomb = session.get_parameters(*names)
+        assert joints == PANDA and command == PANDA and ee == 'panda_hand'
+        assert armature == [0.0] * 7 and viscous == [0.1] * 7 and coulomb == [0.0] * 7
+        session.wrenches.publish(wrench('panda_link5', [0.0, 0.0, -10.0, 0.0, 0.0, 0.0]))
+        session.references.publish(JointTrajectory(joint_names=PANDA, points=[
+            JointTrajectoryPoint(accelerations=[1.0] * 7)]))
+        session.probe.spin_until(
+            lambda: np.any(session.exchange(joint_state(PANDA, np.full(7, 0.2)))
+                           ['external_torques'].effort), 10.0, 'wrench applied', session.node)
+        assert np.abs(core.compute(np.full(7, 0.2)).tau).max() > 0
+        description.publish(String(data=planar_arm_urdf()))
+        session.probe.spin_until(lambda: 'serving 2 joints' in session.node.output(), 10.0,
+                                 'the planar arm served', session.node)
+        out = session.exchange(joint_state(['joint1', 'joint2'], [0.3, -0.4], stamp=(50, 0)))
+        assert not np.any(out['external_torques'].effort), 'the old wrench was applied'
+        planar = DynamicsModel.from_urdf(planar_arm_urdf())
+        np.testing.assert_allclose(out['torques'].effort, planar.gravity_torques([0.3, -0.4]),
+                                   atol=1e-9, err_msg='qdd of the old reference was used')
+        joints, ee, armature, command, viscous, coulomb = session.get_parameters(*names)
+        assert joints == ['joint1', 'joint2'] and command == joints
+        assert viscous == [0.0, 0.0] and armature == [0.0, 0.0]
+        assert 'friction.viscous is zeros' in session.node.output()
+        session.probe.received['/diagnostics'].clear()
+        session.probe.spin_until(lambda: len(session.probe.received['/diagnostics']) >= 2,
+                                 10.0, '/diagnostics after the swap', session.node)
+        assert 'unexpected' not in session.node.output(), session.node.output()
+    finally:
+        assert session.close() == 0, session.node.output()
+
+
+def test_3_estimates_over_dds_stay_finite():
+    """Huge efforts over DDS: whatever the estimates publish is finite."""
+    session = Session({'robot_model': 'panda'}, namespace='huge')
+    for name, msg_type in ((o.topic[2:], o.msg_type) for o in OUTPUTS if o.needs_efforts):
+        session.probe.subscribe(topic(name, session.ns), msg_type)
+    session.probe.wait_matched(session.node)
+    try:
+        for k in range(3):
+            session.exchange(joint_state(PANDA, np.full(7, 0.1), np.full(7, 0.1),
+                                         np.full(7, 1e308), stamp=(10 + k, 0)))
+        session.drain()
+        for o in OUTPUTS:
+            if o.needs_efforts:
+                assert all(all_finite(m) for m in session.outputs(o.topic[2:])), o.topic
+    finally:
+        assert session.close() == 0, session.node.output()
