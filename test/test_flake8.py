@@ -23,12 +23,11 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def test_flake8():
-    """The package, tests and benchmarks pass flake8 (import order, quotes, 99 columns)."""
-    targets = [p for p in ('manip_dynamics', 'test', 'bench', 'setup.py')
+    """The package, tests, benchmarks and launch files pass flake8 (setup.cfg settings)."""
+    targets = [p for p in ('manip_dynamics', 'test', 'bench', 'launch', 'setup.py')
                if os.path.exists(os.path.join(REPO, p))]
-    done = subprocess.run(
-        [sys.executable, '-m', 'flake8', '--max-line-length', '99',
-         '--import-order-style', 'google', '--application-import-names',
-         'manip_dynamics,ros_harness,checks', '--inline-quotes', 'single'] + targets,
-        cwd=REPO, capture_output=True, text=True)
+    # The settings (99 columns, google import order, single quotes, the application
+    # modules) are setup.cfg's [flake8] section, which flake8 reads from REPO.
+    done = subprocess.run([sys.executable, '-m', 'flake8'] + targets,
+                          cwd=REPO, capture_output=True, text=True)
     assert done.returncode == 0, f'flake8 found:\n{done.stdout}{done.stderr}'

@@ -107,17 +107,27 @@ class ModelLoadError(DynamicsError):
 
 
 class MissingJointError(DynamicsError):
-    """A message lacks a configured joint, or names a joint twice."""
+    """A message lacks a configured joint, names a joint twice, or an unknown one."""
 
-    def __init__(self, what, missing=(), duplicate=()):
+    def __init__(self, what, missing=(), duplicate=(), unknown=()):
         self.missing = list(missing)
         self.duplicate = list(duplicate)
+        self.unknown = list(unknown)
         parts = []
         if self.missing:
             parts.append(f'missing joint(s) {self.missing}')
         if self.duplicate:
             parts.append(f'duplicate joint name(s) {self.duplicate}')
+        if self.unknown:
+            parts.append(f'unknown joint(s) {self.unknown}')
         super().__init__(f'{what}: ' + ' and '.join(parts))
+
+
+class ForeignSampleError(DynamicsError):
+    """A message carries none of the configured joints (another device's joint states)."""
+
+    def __init__(self, what):
+        super().__init__(f'{what}: none of the configured joints')
 
 
 class SampleError(DynamicsError):

@@ -63,6 +63,11 @@ class ThrottledLog:
         if self.allow(key):
             self.logger.warning(text)
 
+    def info(self, key, text):
+        """Log an info line of kind ``key`` unless one was logged within THROTTLE_S."""
+        if self.allow(key):
+            self.logger.info(text)
+
     def error(self, key, text):
         """Log an error of kind ``key`` unless one was logged within THROTTLE_S."""
         if self.allow(key):
@@ -72,16 +77,21 @@ class ThrottledLog:
 class Staleness:
     """Notices when joint_states stop for longer than ``joint_state_timeout``.
 
+    Its warning and the 'resumed' line are throttled like every other kind of fault
+    (an input that stalls and resumes many times a second logs once per THROTTLE_S).
+
     Args:
-        logger: The rclpy logger.
+        log: The node's :class:`ThrottledLog`.
 
     Attributes:
         stale: True from the check that found the input stale until the next sample.
+        episodes: How many times the input went stale.
     """
 
-    def __init__(self, logger):
-        self.logger = logger
+    def __init__(self, log):
+        self.log = log
         self.stale = False
+        self.episodes = 0
 
     def check(self, stats, served, now):
         """Mark the input stale (warning, filter restart) once its last sample is too old."""
@@ -92,15 +102,16 @@ class Staleness:
         timeout = served.params.joint_state_timeout
         if age > timeout:
             self.stale = True
+            self.episodes += 1
             served.differentiator.reset()
-            self.logger.warning(
-                f'no joint_states for {age:.2f} s (joint_state_timeout {timeout} s): nothing '
-                'is published until a new sample arrives')
+            self.log.warning('stale', f'no joint_states for {age:.2f} s (joint_state_timeout '
+                             f'{timeout} s): nothing is published until a new sample '
+                             f'arrives ({self.episodes} times stale so far)')
 
     def resumed(self):
         """Note that a sample arrived while the input was stale."""
         self.stale = False
-        self.logger.info('joint_states resumed')
+        self.log.info('resumed', f'joint_states resumed ({self.episodes} times stale so far)')
 
 
 def _text(value):

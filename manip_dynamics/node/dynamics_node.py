@@ -92,7 +92,7 @@ class DynamicsNode(Node):
         self.parameters = ParameterManager(self, self._on_parameters)
         served = self._load_model()
         self.stats = SampleStats(time.monotonic())
-        self.staleness = Staleness(self.get_logger())
+        self.staleness = Staleness(self.log)
         self.wrench = WrenchLatch()
         self.reference = ReferenceLatch()
         snapshot = self.parameters.snapshot

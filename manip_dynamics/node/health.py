@@ -20,16 +20,20 @@ error that rejected a sample to its /diagnostics counter.
 """
 
 from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.errors import ForeignSampleError
 from manip_dynamics.core.errors import MissingJointError
 from manip_dynamics.core.errors import NonFiniteError
 
-#: Reasons a joint_states sample is rejected, as counted on /diagnostics.
+#: Reasons a joint_states sample is rejected, as counted on /diagnostics
+#: ('ignored' samples, without any configured joint, are counted apart).
 REJECT_REASONS = ('missing_joint', 'duplicate_joint', 'length_mismatch', 'non_finite',
                   'overflow', 'internal', 'other')
 
 
 def classify(err):
-    """Map an exception raised for a sample to one of REJECT_REASONS."""
+    """Map an exception raised for a sample to 'ignored' or one of REJECT_REASONS."""
+    if isinstance(err, ForeignSampleError):
+        return 'ignored'
     if isinstance(err, MissingJointError):
         return 'missing_joint' if err.missing else 'duplicate_joint'
     if isinstance(err, NonFiniteError):
@@ -46,6 +50,7 @@ class SampleStats:
     def __init__(self, now):
         self.accepted = 0
         self.rejected = dict.fromkeys(REJECT_REASONS, 0)
+        self.ignored = 0
         self.skipped = {}
         self.last_sample = None
         self._window_start = now
@@ -85,6 +90,7 @@ class SampleStats:
             'compute_max_us': 1e6 * self._compute_max,
             'samples_accepted': self.accepted,
             'samples_rejected': self.rejected_total,
+            'samples_ignored': self.ignored,
             'last_sample_age_s': None if self.last_sample is None else now - self.last_sample,
         }
         for reason, value in self.rejected.items():

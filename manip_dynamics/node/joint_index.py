@@ -20,11 +20,15 @@ joints in any order and may carry extra joints. :class:`NameIndex` turns a
 message's name list into an index array that gathers the model's joints, in
 model order, from the message's arrays. The last name list is cached: a
 driver sends the same list every time, so the common case costs one list
-comparison and no Python loop.
+comparison and no Python loop. A message with none of the joints (a gripper
+publishing its own joint states on the same topic, as real robots do) is told
+apart from one that lacks some: the first is foreign and ignored, the second is
+an error.
 """
 
 import numpy as np
 
+from manip_dynamics.core.errors import ForeignSampleError
 from manip_dynamics.core.errors import MissingJointError
 
 
@@ -34,25 +38,38 @@ class NameIndex:
     Args:
         joints: The joint names wanted, in output order.
         what: What the messages are, for error messages.
+        strict: Refuse messages that name joints besides the wanted ones (references
+            must not name joints the model does not have); joint_states may carry any.
     """
 
-    __slots__ = ('joints', 'what', '_wanted', '_last_names', '_last_index')
+    __slots__ = ('joints', 'what', 'strict', '_wanted', '_last_names', '_last_index',
+                 '_foreign')
 
-    def __init__(self, joints, what='message'):
+    #: Name lists without any wanted joint remembered, so they are ignored cheaply.
+    FOREIGN_KEPT = 4
+
+    def __init__(self, joints, what='message', strict=False):
         self.joints = tuple(joints)
         self.what = what
+        self.strict = strict
         self._wanted = frozenset(self.joints)
         self._last_names = None
         self._last_index = None
+        self._foreign = []
 
     def lookup(self, names):
         """Return index array idx such that values[idx] are the joints' values.
 
         Raises:
-            MissingJointError: a wanted joint is absent or a wanted name repeats.
+            ForeignSampleError: the message has none of the wanted joints (a gripper's or
+                another arm's joint states on the same topic).
+            MissingJointError: it has some but not all, names one twice, or (strict)
+                names a joint that is not wanted.
         """
         if names == self._last_names:
             return self._last_index
+        if names in self._foreign:
+            raise ForeignSampleError(self.what)
         position = {}
         duplicate = []
         for i, name in enumerate(names):
@@ -60,8 +77,12 @@ class NameIndex:
                 duplicate.append(name)
             position.setdefault(name, i)
         missing = [j for j in self.joints if j not in position]
-        if missing or duplicate:
-            raise MissingJointError(self.what, missing, sorted(set(duplicate)))
+        unknown = [n for n in position if n not in self._wanted] if self.strict else []
+        if len(missing) == len(self.joints) and not self.strict:
+            self._foreign = [list(names)] + self._foreign[:self.FOREIGN_KEPT - 1]
+            raise ForeignSampleError(self.what)
+        if missing or duplicate or unknown:
+            raise MissingJointError(self.what, missing, sorted(set(duplicate)), unknown)
         index = np.fromiter((position[j] for j in self.joints), dtype=np.intp,
                             count=len(self.joints))
         index.flags.writeable = False

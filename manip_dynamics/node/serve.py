@@ -105,9 +105,14 @@ class SampleServer:
                                   'overflow')
         except DynamicsError as err:
             stats = self.stats
-            stats.reject(classify(err))
-            self.log.warning('joint_states', f'joint_states sample rejected '
-                             f'({stats.rejected_total} so far): {err}')
+            reason = classify(err)
+            if reason == 'ignored':
+                stats.ignored += 1  # another device's joint states: not a fault
+                return False
+            stats.reject(reason)
+            self.log.warning(f'joint_states:{reason}', f'joint_states sample rejected '
+                             f'({stats.rejected_total} so far): {err} '
+                             f'({stats.rejected[reason]} rejected as {reason})')
             return False
         tau_meas = self._efforts(msg.effort, idx, count) if active.wants_efforts else None
         sample = self._sample

@@ -143,7 +143,7 @@ class ServedModel:
         self.model = model
         joints = list(model.joint_names)
         self.joint_index = NameIndex(joints, 'joint_states')
-        self.reference_index = NameIndex(joints, 'reference_acceleration')
+        self.reference_index = NameIndex(joints, 'reference_acceleration', strict=True)
         command_joints = list(command_joints or joints)
         for joint in command_joints:
             if joint not in joints:

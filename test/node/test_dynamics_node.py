@@ -170,8 +170,14 @@ def test_reference_acceleration(panda, core):
     qdd = rng.uniform(-2, 2, 7)
     ref = JointTrajectory()
     order = rng.permutation(7)
-    ref.joint_names = [PANDA[i] for i in order] + ['extra']
-    ref.points = [JointTrajectoryPoint(accelerations=[float(qdd[i]) for i in order] + [9.0])]
+    # a reference naming a joint the model does not have is rejected (README, issue #13)
+    extra = JointTrajectory(joint_names=PANDA + ['extra'], points=[JointTrajectoryPoint(
+        accelerations=[5.0] * 8)])
+    panda.references.publish(extra)
+    panda.probe.spin_until(lambda: "unknown joint(s) ['extra']" in panda.node.output(), 10.0,
+                           'the rejection of the extra joint', panda.node)
+    ref.joint_names = [PANDA[i] for i in order]
+    ref.points = [JointTrajectoryPoint(accelerations=[float(qdd[i]) for i in order])]
     panda.references.publish(ref)
     terms = core.compute(q, qd, qdd, friction=FRICTION)
 

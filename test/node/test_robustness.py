@@ -297,3 +297,88 @@ def test_3_estimates_over_dds_stay_finite():
                 assert all(all_finite(m) for m in session.outputs(o.topic[2:])), o.topic
     finally:
         assert session.close() == 0, session.node.output()
+
+
+class Recorder:
+    """Stands for the node's logger: keeps (level, text) lines."""
+
+    def __init__(self):
+        self.lines = []
+
+    def warning(self, text):
+        """Record a warning."""
+        self.lines.append(('WARN', text))
+
+    def info(self, text):
+        """Record an info line."""
+        self.lines.append(('INFO', text))
+
+    def error(self, text):
+        """Record an error."""
+        self.lines.append(('ERROR', text))
+
+
+def test_11_samples_of_another_device_are_ignored_quietly(context):
+    """A gripper's own joint states: ignored and counted, no warning; a partial arm: warned."""
+    node = InProcessNode(context, robot_model='panda')
+    log = node.node.log.logger = Recorder()
+    try:
+        gripper = state(['panda_finger_joint1', 'panda_finger_joint2'], [0.01, 0.01])
+        other_arm = state(['left_j1', 'left_j2', 'left_j3'], [0.0, 0.1, 0.2])
+        arm = state(PANDA, np.full(7, 0.1))
+        for _ in range(10):
+            assert node.sample(gripper) == {}
+            assert node.sample(other_arm) == {}
+            assert '~/torques' in node.sample(arm)
+        stats = node.node.stats
+        assert stats.ignored == 20 and stats.rejected_total == 0
+        assert not log.lines, log.lines
+        node.sample(state(PANDA[:4], np.zeros(4)))  # some but not all configured joints
+        assert stats.rejected['missing_joint'] == 1
+        assert [level for level, _ in log.lines] == ['WARN']
+        figures = stats.report(time.monotonic())
+        assert figures['samples_ignored'] == 20
+    finally:
+        node.close()
+
+
+def test_12_warnings_are_throttled_per_kind_of_fault(context):
+    """A missing-joint flood does not hide a NaN rejection; stale/resumed are throttled."""
+    node = InProcessNode(context, robot_model='panda', joint_state_timeout=0.001)
+    log = node.node.log.logger = Recorder()
+    try:
+        for _ in range(20):
+            node.sample(state(PANDA[:6], np.zeros(6)))
+        node.sample(state(PANDA, [0.0] * 6 + [math.nan]))
+        kinds = [text for level, text in log.lines if level == 'WARN']
+        assert len(kinds) == 2, kinds
+        assert 'missing joint' in kinds[0] and 'non-finite' in kinds[1]
+        log.lines.clear()
+        for k in range(30):  # the input stalls and resumes 30 times within a second
+            node.sample(state(PANDA, np.zeros(7), stamp=(k, 0)))
+            node.node.stats.last_sample -= 1.0
+            node.node._check_stale()
+        assert node.node.staleness.episodes == 30
+        stale = [t for level, t in log.lines if 'no joint_states' in t]
+        resumed = [t for level, t in log.lines if 'resumed' in t]
+        assert len(stale) == 1 and len(resumed) <= 1, log.lines
+    finally:
+        node.close()
+
+
+def test_14_a_reference_naming_an_unknown_joint_is_rejected(context):
+    """The README says so: a reference with a joint the model does not have is refused."""
+    node = InProcessNode(context, robot_model='panda', acceleration_source='topic')
+    log = node.node.log.logger = Recorder()
+    try:
+        node.node._on_reference(JointTrajectory(joint_names=PANDA + ['extra'], points=[
+            JointTrajectoryPoint(accelerations=[1.0] * 8)]))
+        assert node.node.reference.rejected == 1
+        assert "unknown joint(s) ['extra']" in log.lines[-1][1]
+        model = DynamicsModel.from_robot_name('panda')
+        q = np.full(7, 0.1)
+        out = node.sample(state(PANDA, q))
+        np.testing.assert_allclose(out['~/torques'].effort, model.gravity_torques(q),
+                                   atol=1e-9, err_msg='the rejected reference was used')
+    finally:
+        node.close()
