@@ -114,6 +114,48 @@ class Staleness:
         self.log.info('resumed', f'joint_states resumed ({self.episodes} times stale so far)')
 
 
+class GraphWatch:
+    """Start-up checks of the ROS graph that need discovery: a twin node, a silent /clock.
+
+    * Two nodes with the same fully qualified name both serve, each output twice: warn
+      (once) when the graph shows another node of our name during the first
+      :data:`TWIN_CHECK_S` seconds.
+    * ``use_sim_time`` with no /clock leaves the ROS clock at 0: warn (throttled) while
+      samples arrive and the clock has not moved for :data:`CLOCK_GRACE_S`.
+
+    Args:
+        node: The rclpy node.
+        log: The node's :class:`ThrottledLog`.
+        started: Monotonic time the node started [s].
+    """
+
+    TWIN_CHECK_S = 10.0
+    CLOCK_GRACE_S = 3.0
+
+    def __init__(self, node, log, started):
+        self.node = node
+        self.log = log
+        self.started = started
+        self.twin_warned = False
+
+    def check(self, now, stats):
+        """Run the checks (from a timer on the steady clock)."""
+        node = self.node
+        if not self.twin_warned and now - self.started <= self.TWIN_CHECK_S:
+            me = (node.get_name(), node.get_namespace())
+            if node.get_node_names_and_namespaces().count(me) > 1:
+                self.twin_warned = True
+                self.log.warning('twin', f'another node named {node.get_fully_qualified_name()}'
+                                 ' is running: both serve every output (give one another '
+                                 'name or namespace)')
+        if node.get_parameter('use_sim_time').value and stats.last_sample is not None and \
+                now - stats.last_sample < 1.0 and now - self.started > self.CLOCK_GRACE_S \
+                and node.get_clock().now().nanoseconds == 0:
+            self.log.warning('clock', 'use_sim_time is true but no /clock has arrived: the '
+                             'node clock stays at 0 (stamps of /diagnostics); start the '
+                             'simulator clock or set use_sim_time false')
+
+
 def _text(value):
     if value is None:
         return ''

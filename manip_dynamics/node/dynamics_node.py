@@ -37,6 +37,8 @@ import traceback
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
+from rclpy.clock import Clock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
@@ -50,6 +52,7 @@ from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.node import diagnostics
 from manip_dynamics.node import runtime
 from manip_dynamics.node import served_model
+from manip_dynamics.node.diagnostics import GraphWatch
 from manip_dynamics.node.diagnostics import Staleness
 from manip_dynamics.node.diagnostics import ThrottledLog
 from manip_dynamics.node.health import SampleStats
@@ -74,6 +77,8 @@ DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Period of the staleness check [s].
 STALENESS_PERIOD_S = 0.05
+#: Period of the graph checks (twin node, /clock) [s].
+GRAPH_PERIOD_S = 1.0
 
 
 class DynamicsNode(Node):
@@ -110,9 +115,16 @@ class DynamicsNode(Node):
                                  self._guarded('reference_acceleration', self._on_reference),
                                  OUTPUT_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # Timers on the steady clock: with use_sim_time and no /clock, ROS-time timers
+        # never fire, and nothing would tell the user.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.graph = GraphWatch(self, self.log, time.monotonic())
         self.create_timer(snapshot.diagnostics_period,
-                          self._guarded('diagnostics', self._publish_diagnostics))
-        self.create_timer(STALENESS_PERIOD_S, self._guarded('staleness', self._check_stale))
+                          self._guarded('diagnostics', self._publish_diagnostics), clock=steady)
+        self.create_timer(STALENESS_PERIOD_S, self._guarded('staleness', self._check_stale),
+                          clock=steady)
+        self.create_timer(GRAPH_PERIOD_S, self._guarded('graph', self._check_graph),
+                          clock=steady)
         if served is None:
             self.create_subscription(String, 'robot_description',
                                      self._guarded('robot_description', self._on_description),
@@ -230,6 +242,9 @@ class DynamicsNode(Node):
         self.staleness.check(self.stats, served, now)
         if served is not None:
             self.wrench.expire(now, served.params.wrench_timeout)
+
+    def _check_graph(self):
+        self.graph.check(time.monotonic(), self.stats)
 
     def _publish_diagnostics(self):
         msg = diagnostics.report(self.get_fully_qualified_name(), time.monotonic(),

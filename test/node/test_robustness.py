@@ -382,3 +382,38 @@ def test_14_a_reference_naming_an_unknown_joint_is_rejected(context):
                                    atol=1e-9, err_msg='the rejected reference was used')
     finally:
         node.close()
+
+
+def test_13_use_sim_time_without_clock_is_reported():
+    """use_sim_time and no /clock: /diagnostics still comes, and a warning says why."""
+    session = Session({'robot_model': 'panda', 'use_sim_time': True,
+                       'diagnostics_period': 0.2}, namespace='simtime')
+    session.probe.subscribe('/diagnostics', DiagnosticArray)
+    session.probe.wait_matched(session.node)
+    try:
+        session.publish_until_output(joint_state(PANDA, np.zeros(7)))
+
+        def warned():
+            session.states.publish(joint_state(PANDA, np.zeros(7)))
+            return 'no /clock has arrived' in session.node.output()
+        session.probe.spin_until(warned, 15.0, 'the /clock warning', session.node)
+        session.probe.spin_until(
+            lambda: any(s.name == '/simtime/dynamics_node: joint_states'
+                        for m in session.probe.received['/diagnostics'] for s in m.status),
+            10.0, '/diagnostics without /clock', session.node)
+    finally:
+        assert session.close() == 0, session.node.output()
+
+
+def test_15_a_second_node_of_the_same_name_is_warned_about():
+    """Two nodes with the same fully qualified name: the one started last warns."""
+    first = Session({'robot_model': 'panda'}, namespace='twin')
+    second = None
+    try:
+        second = Session({'robot_model': 'panda'}, namespace='twin')
+        second.probe.spin_until(lambda: 'another node named /twin/dynamics_node' in
+                                second.node.output() + first.node.output(), 15.0,
+                                'the twin warning', second.node)
+    finally:
+        codes = [first.close()] + ([second.close()] if second else [])
+        assert codes == [0] * len(codes)
