@@ -44,7 +44,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'dynamics_node = manip_dynamics.node.dynamics_node:main',
+            'dynamics_node = manip_dynamics.node.entry:dynamics_node',
             'dynamics_terms = manip_dynamics.tools.terms_report:main',
             'dynamics_plot = manip_dynamics.tools.plot:main',
             'demo_joint_states = manip_dynamics.demo.demo_source:main',

@@ -26,9 +26,20 @@ The package has four parts (the README's "Code map" says where to add things):
   recorder, a launcher).
 """
 
-from manip_dynamics.core.errors import DynamicsError
-from manip_dynamics.core.friction import Friction
-from manip_dynamics.core.model import DynamicsModel
-from manip_dynamics.core.model import DynamicsTerms
+import importlib
 
-__all__ = ['DynamicsError', 'DynamicsModel', 'DynamicsTerms', 'Friction']
+#: The core's main classes, importable from the package (loaded on first use, so that
+#: ``import manip_dynamics.<anything>`` stays cheap: the node's entry point installs its
+#: signal handlers before Pinocchio and rclpy are imported).
+_EXPORTS = {'DynamicsError': 'manip_dynamics.core.errors',
+            'DynamicsModel': 'manip_dynamics.core.model',
+            'DynamicsTerms': 'manip_dynamics.core.terms',
+            'Friction': 'manip_dynamics.core.friction'}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'manip_dynamics' has no attribute {name!r}")

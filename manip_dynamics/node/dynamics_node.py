@@ -31,12 +31,14 @@ The topic and parameter contract is documented in the README (its tables are che
 against this node and generated from the schema).
 """
 
+import difflib
 import sys
 import time
 import traceback
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
+import rclpy
 from rclpy.clock import Clock
 from rclpy.clock import ClockType
 from rclpy.node import Node
@@ -48,8 +50,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
+from manip_dynamics.core.errors import ConfigurationError
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.node import diagnostics
+from manip_dynamics.node import params_files
 from manip_dynamics.node import runtime
 from manip_dynamics.node import served_model
 from manip_dynamics.node.diagnostics import GraphWatch
@@ -75,6 +79,8 @@ JOINT_STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
 DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Parameters rclpy declares itself.
+ROS_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 #: Period of the staleness check [s].
 STALENESS_PERIOD_S = 0.05
 #: Period of the graph checks (twin node, /clock) [s].
@@ -89,12 +95,13 @@ class DynamicsNode(Node):
             a usable configuration (the process then exits 1, see runtime.run_node).
     """
 
-    def __init__(self, **kwargs):
+    def __init__(self, params_files=(), **kwargs):
         kwargs.setdefault('start_parameter_services', False)
         super().__init__(NODE_NAME, **kwargs)
         self._parameter_service = AtomicParameterService(self)
         self.log = ThrottledLog(self.get_logger())
         self.parameters = ParameterManager(self, self._on_parameters)
+        self._check_given_parameters(params_files)
         served = self._load_model()
         self.stats = SampleStats(time.monotonic())
         self.staleness = Staleness(self.log)
@@ -154,6 +161,26 @@ class DynamicsNode(Node):
         if served is not None:
             served.configure(snapshot)
         return served
+
+    def _check_given_parameters(self, files):
+        """Warn about params files that reach nothing here, and parameters we do not know."""
+        logger = self.get_logger()
+        fqn = self.get_fully_qualified_name()
+        for info in params_files.unmatched_files(files, fqn):
+            logger.warning(
+                f'params file {info.path}: none of its entries {info.keys} applies to this '
+                f'node, {fqn}; key it /**/{NODE_NAME}: (any namespace) or {fqn}:')
+        for info in files:
+            if info.coerced:
+                logger.info(f'params file {info.path}: integers in {info.coerced} read as '
+                            'doubles')
+        schema = self.parameters.schema
+        for name in self._parameter_overrides:
+            if schema.spec(name) is None and name not in ROS_PARAMETERS and \
+                    not name.startswith('qos_overrides.'):
+                close = difflib.get_close_matches(name, schema.names, n=1)
+                hint = f' (did you mean {close[0]}?)' if close else ''
+                logger.warning(f"unknown parameter '{name}' ignored{hint}")
 
     def _log_ready(self, served):
         model = served.model
@@ -256,8 +283,17 @@ class DynamicsNode(Node):
 
 def main(args=None):
     """Run dynamics_node until SIGINT/SIGTERM (exit 0); exit 1 on a configuration error."""
-    return runtime.main_of(lambda: runtime.run_node(args, DynamicsNode, runtime.spin,
-                                                    NODE_NAME))
+    return runtime.main_of(lambda: _run(sys.argv if args is None else args))
+
+
+def _run(argv):
+    try:
+        argv, files = params_files.prepare(argv)
+    except ConfigurationError as err:
+        rclpy.logging.get_logger(NODE_NAME).fatal(f'configuration error: {err}')
+        return 1
+    return runtime.run_node(argv, lambda: DynamicsNode(params_files=files), runtime.spin,
+                            NODE_NAME)
 
 
 if __name__ == '__main__':

@@ -50,6 +50,17 @@ def describe(err):
     return str(err)
 
 
+def describe_rcl(err):
+    """Return one line for an error rcl raised while parsing the command line."""
+    text = str(err).replace('failed to initialize rcl: ', '')
+    first = text.split('\n', 1)[0]
+    if len(first) > 240:
+        first = first[:240] + '...'
+    if 'params file' in text:
+        return f'{first} (array entries must all be doubles, write 0.0 not 0)'
+    return first
+
+
 def spin(node):
     """Spin ``node`` until shutdown, with the executor measured fastest (BENCHMARKS.md).
 
@@ -95,14 +106,22 @@ def run_node(argv, make_node, run=rclpy.spin, name='node'):
     Returns:
         0 after a signal, 1 after a configuration error.
     """
-    signal.signal(signal.SIGINT, lambda signum, frame: None)
+    pending = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: pending.append(signum))
     # Absurd inputs (1e308) overflow inside numpy; every result is checked for
     # finiteness and such a sample is rejected, so numpy's own warning is noise.
     np.seterr(over='ignore', invalid='ignore')
-    rclpy.init(args=argv)
+    try:
+        rclpy.init(args=argv)
+    except RuntimeError as err:  # rcl's RCLError: arguments or a params file it refuses
+        rclpy.logging.get_logger(name).fatal(f'configuration error: {describe_rcl(err)}')
+        return 1
     node = None
     code = 0
     try:
+        if pending:  # a signal before rclpy's own handlers were in place: a stop
+            return 0
         node = make_node()
         run(node)
     except (KeyboardInterrupt, ExternalShutdownException):

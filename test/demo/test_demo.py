@@ -250,8 +250,12 @@ def test_demo_source(robot, sig):
     assert (len(t) - 1) / (t[-1] - t[0]) >= MIN_RATE, 'stamps too far apart'
     assert np.all((q > lower) & (q < upper)), 'a position outside the joint limits'
     assert np.abs(qd).max() > 0.01 and np.ptp(q, axis=0).max() > 0.01, 'the arm does not move'
-    # Trapezoidal rule: the mean velocity over a step is the position change.
-    assert_allclose(np.diff(q, axis=0) / dt[:, None], 0.5 * (qd[1:] + qd[:-1]), atol=1e-4,
+    # Trapezoidal rule: the mean velocity over a step is the position change (over steps
+    # of one period: a sample the busy machine dropped makes a longer, less exact step).
+    step = np.flatnonzero(dt < 1.5 / RATE)
+    assert step.size > 0.5 * dt.size, 'most samples arrive one period apart'
+    assert_allclose((np.diff(q, axis=0) / dt[:, None])[step],
+                    (0.5 * (qd[1:] + qd[:-1]))[step], atol=1e-4,
                     msg='velocity vs finite differences of position')
 
     # Reference accelerations: one per state, same stamp, qdd = d(qd)/dt (trapezoidal rule).

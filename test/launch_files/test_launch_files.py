@@ -63,7 +63,7 @@ def launch_path(name):
 def console_scripts():
     """Return the console script names setup.py declares."""
     with open(os.path.join(REPO, 'setup.py'), encoding='utf-8') as stream:
-        return set(re.findall(r"'(\w+) = manip_dynamics\.[\w.]+:main'", stream.read()))
+        return set(re.findall(r"'(\w+) = manip_dynamics\.[\w.]+:\w+'", stream.read()))
 
 
 def declared_in_source(path):

@@ -1,0 +1,165 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The --params-file arguments of a command line, read before rcl reads them.
+
+Free of ROS. rcl's own YAML parser refuses an array that mixes integers and doubles
+(``gravity: [0, 0, -9.81]``, the natural way to write it) and, like any YAML error,
+ends the process with a traceback. :func:`prepare` reads each params file first: a
+YAML error becomes one :class:`~manip_dynamics.core.errors.ConfigurationError` line,
+and a file with mixed arrays is handed to rcl as a copy with doubles only. It also
+keeps each file's node-name keys, so that :func:`unmatched_files` can tell the user
+when none of a file's entries applies to this node (a file keyed ``dynamics_node:``
+does not reach ``/left/dynamics_node``).
+"""
+
+import os
+import tempfile
+
+import yaml
+
+from manip_dynamics.core.errors import ConfigurationError
+
+PARAMS_FILE = '--params-file'
+
+
+class ParamsFile:
+    """One --params-file of the command line.
+
+    Attributes:
+        path: The path the user gave.
+        keys: Its top-level node-name keys (e.g. '/**/dynamics_node').
+        coerced: Names of the arrays whose integers were read as doubles.
+    """
+
+    def __init__(self, path, keys, coerced):
+        self.path = path
+        self.keys = keys
+        self.coerced = coerced
+
+
+def _doubles(tree, prefix, coerced):
+    """Return ``tree`` with mixed integer/double arrays made all doubles."""
+    if isinstance(tree, dict):
+        return {k: _doubles(v, f'{prefix}{k}.', coerced) for k, v in tree.items()}
+    if isinstance(tree, list):
+        numbers = [v for v in tree if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        if len(numbers) == len(tree) and any(isinstance(v, float) for v in tree) and \
+                any(isinstance(v, int) for v in tree):
+            coerced.append(prefix.rstrip('.'))
+            return [float(v) for v in tree]
+    return tree
+
+
+def read(path):
+    """Read one params file.
+
+    Returns:
+        (ParamsFile, the document with doubles only, or None if nothing changed).
+
+    Raises:
+        ConfigurationError: unreadable, not YAML, or not a mapping of node names.
+    """
+    try:
+        with open(path, encoding='utf-8') as stream:
+            document = yaml.safe_load(stream)
+    except OSError as err:
+        raise ConfigurationError(f'params file {path}: {err.strerror}') from err
+    except yaml.YAMLError as err:
+        mark = getattr(err, 'problem_mark', None)
+        where = f' (line {mark.line + 1}, column {mark.column + 1})' if mark else ''
+        problem = getattr(err, 'problem', None) or str(err).splitlines()[0]
+        raise ConfigurationError(f'params file {path} is not valid YAML{where}: {problem}') \
+            from err
+    if not isinstance(document, dict):
+        raise ConfigurationError(f'params file {path}: expected a mapping of node names '
+                                 'to ros__parameters (e.g. /**/dynamics_node:)')
+    coerced = []
+    fixed = _doubles(document, '', coerced)
+    return ParamsFile(path, [str(k) for k in document], coerced), (fixed if coerced else None)
+
+
+def _override(rule):
+    """Check one ``-p name:=value`` rule as rcl will parse it; return it for rcl.
+
+    Raises:
+        ConfigurationError: the value is not valid YAML (a URDF given with -p is not).
+    """
+    name, sep, text = rule.partition(':=')
+    if not sep:
+        return rule
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        hint = (' Give robot_description in a params file (a YAML block scalar) or use '
+                'urdf_path.' if name == 'robot_description' else '')
+        problem = getattr(err, 'problem', None) or 'not valid YAML'
+        raise ConfigurationError(f'-p {name}: the value is not valid YAML ({problem}), as '
+                                 f'a -p value must be.{hint}') from err
+    coerced = []
+    fixed = _doubles(value, name, coerced)
+    return f'{name}:={yaml.safe_dump(fixed, default_flow_style=True).strip()}' \
+        if coerced else rule
+
+
+def prepare(argv, directory=None):
+    """Read every --params-file and -p of ``argv``; return (argv for rcl, [ParamsFile]).
+
+    A file whose arrays mix integers and doubles is replaced, in the returned argv, by
+    a copy in ``directory`` (default: a new temporary directory) with doubles only; a
+    ``-p`` value likewise. A ``-p`` value that is not YAML is refused here.
+
+    Raises:
+        ConfigurationError: a file or a -p value rcl would refuse with a traceback.
+    """
+    argv = list(argv)
+    files = []
+    for i, arg in enumerate(argv[:-1]):
+        if arg in ('-p', '--param'):
+            argv[i + 1] = _override(argv[i + 1])
+            continue
+        if arg != PARAMS_FILE:
+            continue
+        info, fixed = read(argv[i + 1])
+        files.append(info)
+        if fixed is not None:
+            directory = directory or tempfile.mkdtemp(prefix='dynamics_node_')
+            copy = os.path.join(directory, f'{len(files)}_{os.path.basename(info.path)}')
+            with open(copy, 'w', encoding='utf-8') as stream:
+                yaml.safe_dump(fixed, stream)
+            argv[i + 1] = copy
+    return argv, files
+
+
+def key_matches(key, fqn):
+    """Say whether a params-file key applies to the node ``fqn`` (rcl's rules).
+
+    A key is a fully qualified node name (a leading '/' is implied) whose tokens may be
+    ``*`` (one token) or ``**`` (any number of tokens).
+    """
+    pattern = [t for t in key.strip('/').split('/') if t]
+    name = [t for t in fqn.strip('/').split('/') if t]
+
+    def match(p, n):
+        if not p:
+            return not n
+        if p[0] == '**':
+            return any(match(p[1:], n[i:]) for i in range(len(n) + 1))
+        return bool(n) and (p[0] == '*' or p[0] == n[0]) and match(p[1:], n[1:])
+    return match(pattern, name)
+
+
+def unmatched_files(files, fqn):
+    """Return the files none of whose keys applies to the node ``fqn``."""
+    return [f for f in files if not any(key_matches(k, fqn) for k in f.keys)]
