@@ -106,6 +106,7 @@ class DynamicsNode(Node):
         self.stats = SampleStats(time.monotonic())
         self.staleness = Staleness(self.log)
         self.wrench = WrenchLatch()
+        self.loader = served_model.DescriptionLoader()
         self.reference = ReferenceLatch()
         snapshot = self.parameters.snapshot
         self.outputs = OutputSet(self, {'publish_jacobian': snapshot.publish_jacobian,
@@ -237,22 +238,28 @@ class DynamicsNode(Node):
 
     def _on_description(self, msg):
         parameters = self.parameters
-        try:
-            model, notes = served_model.load_description(
-                msg.data, served_model.model_options(parameters))
-            served = ServedModel(model, parameters.override('command_joints'))
-            notes += [f'{name} is zeros (it had values for another robot)'
-                      for name in parameters.adopt(model, served.parameter_values())]
-            served.configure(parameters.snapshot)
-        except DynamicsError as err:
-            self.get_logger().error(f'robot_description topic rejected, keeping the current '
-                                    f'model: {err}')
-            return
-        self.server.use(served)
-        if notes:
-            self.get_logger().warning(f'new robot_description: {"; ".join(notes)}; set them '
-                                      'again for its joints')
-        self._log_ready(served)
+        self.loader.submit(msg.data, served_model.model_options(parameters),
+                           parameters.override('command_joints'))
+
+    def _swap_loaded_models(self):
+        """Serve the models the loader has built (on the executor, between two samples)."""
+        for served, notes, error in self.loader.results():
+            if error is None:
+                try:
+                    notes += [f'{name} is zeros (it had values for another robot)' for name in
+                              self.parameters.adopt(served.model, served.parameter_values())]
+                    served.configure(self.parameters.snapshot)
+                except DynamicsError as err:
+                    error = err
+            if error is not None:
+                self.get_logger().error(f'robot_description topic rejected, keeping the '
+                                        f'current model: {error}')
+                continue
+            self.server.use(served)
+            if notes:
+                self.get_logger().warning(f'new robot_description: {"; ".join(notes)}; set '
+                                          'them again for its joints')
+            self._log_ready(served)
 
     def _on_parameters(self, snapshot, names):
         served = self.server.served
@@ -264,6 +271,7 @@ class DynamicsNode(Node):
             self.get_logger().error(f'parameters {names} not applied: {err}')
 
     def _check_stale(self):
+        self._swap_loaded_models()
         now = time.monotonic()
         served = self.server.served
         self.staleness.check(self.stats, served, now)

@@ -111,7 +111,7 @@ dynamics_node:
     description: Gravity acceleration g0 in the base frame
     validation:
       fixed_size<>: [3]
-      "manip_dynamics::finite": []
+      element_bounds<>: [-1000.0, 1000.0]
   friction:
     viscous:
       type: double_array
@@ -196,7 +196,7 @@ dynamics_node:
       description: Payload centre of mass in the end-effector frame
       validation:
         fixed_size<>: [3]
-        "manip_dynamics::finite": []
+        element_bounds<>: [-100.0, 100.0]
         "manip_dynamics::physical_payload": []
     inertia:
       type: double_array

@@ -92,7 +92,15 @@ class ParameterManager:
         self.snapshot = None
         overrides = node._parameter_overrides  # rclpy's start-up values, before declaration
         for name, param in list(overrides.items()):
-            overrides[name] = coerced(self.schema.spec(name), param)
+            spec = self.schema.spec(name)
+            if spec is not None and spec.is_array and param.type_ == Parameter.Type.NOT_SET:
+                # rcl gives an empty YAML list (`joints: []`) no type
+                if validators.is_model_derived(spec):
+                    del overrides[name]  # empty means the model's default
+                else:
+                    overrides[name] = Parameter(name, PARAMETER_TYPES[spec.type], [])
+            else:
+                overrides[name] = coerced(spec, param)
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._publish)
 
@@ -107,7 +115,8 @@ class ParameterManager:
         param = self._node._parameter_overrides.get(name)
         if param is None:
             return None
-        expected = PARAMETER_TYPES[self.schema.spec(name).type]
+        spec = self.schema.spec(name)
+        expected = PARAMETER_TYPES[spec.type]
         if param.type_ != expected:
             raise ConfigurationError(
                 f"parameter '{name}': expected type {expected.name}, got {param.type_.name} "

@@ -99,14 +99,18 @@ def _override(rule):
     name, sep, text = rule.partition(':=')
     if not sep:
         return rule
+    hint = (' Give robot_description in a params file (a YAML block scalar) or use '
+            'urdf_path.' if name == 'robot_description' else '')
     try:
         value = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        hint = (' Give robot_description in a params file (a YAML block scalar) or use '
-                'urdf_path.' if name == 'robot_description' else '')
         problem = getattr(err, 'problem', None) or 'not valid YAML'
         raise ConfigurationError(f'-p {name}: the value is not valid YAML ({problem}), as '
                                  f'a -p value must be.{hint}') from err
+    if isinstance(value, dict):
+        raise ConfigurationError(f'-p {name}: the value is not valid YAML for a parameter '
+                                 f"(it reads as a mapping: ': ' in the text), as a -p value "
+                                 f'must be.{hint}')
     coerced = []
     fixed = _doubles(value, name, coerced)
     return f'{name}:={yaml.safe_dump(fixed, default_flow_style=True).strip()}' \

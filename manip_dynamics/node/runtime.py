@@ -58,6 +58,9 @@ def describe_rcl(err):
         first = first[:240] + '...'
     if 'params file' in text:
         return f'{first} (array entries must all be doubles, write 0.0 not 0)'
+    if 'parameter override rule' in text:
+        return (f'{first} (a -p value must be one YAML value; give robot_description in a '
+                'params file or use urdf_path)')
     return first
 
 

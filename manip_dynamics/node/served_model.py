@@ -24,6 +24,8 @@ runtime settings derived from the current parameter snapshot. A model swap (a ne
 robot_description) builds a new ServedModel and replaces the old one between two samples.
 """
 
+import threading
+
 import numpy as np
 
 from manip_dynamics.core.acceleration import VelocityDifferentiator
@@ -192,3 +194,58 @@ class ServedModel:
             if params.acceleration_source != self.params.acceleration_source:
                 self.differentiator.reset()
         self.params = params
+
+
+class DescriptionLoader:
+    """Builds the ServedModel of each robot_description message in a background thread.
+
+    Parsing and building a large description (a 10 MB URDF takes about 50 ms) would
+    otherwise stall serving; the thread lets the executor run between the loader's
+    steps. The node takes the results with :meth:`results` from one of its own
+    callbacks and swaps the model there, between two samples. Only the newest waiting
+    description is kept: one that arrives while another loads replaces an older waiting
+    one.
+    """
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._thread = None
+        self._waiting = None
+        self._done = []
+
+    @property
+    def busy(self):
+        """True while a description is being loaded or waits to be."""
+        with self._lock:
+            return self._thread is not None
+
+    def submit(self, urdf, options, command_joints):
+        """Load ``urdf`` with the model ``options`` (see :func:`model_options`)."""
+        with self._lock:
+            job = (urdf, options, command_joints)
+            if self._thread is not None:
+                self._waiting = job
+                return
+            self._thread = threading.Thread(target=self._work, args=(job,), daemon=True,
+                                            name='robot_description loader')
+            self._thread.start()
+
+    def results(self):
+        """Return and forget the finished loads: [(ServedModel or None, notes, error)]."""
+        with self._lock:
+            done, self._done = self._done, []
+        return done
+
+    def _work(self, job):
+        while job is not None:
+            urdf, options, command_joints = job
+            try:
+                model, notes = load_description(urdf, options)
+                result = (ServedModel(model, command_joints), notes, None)
+            except DynamicsError as err:
+                result = (None, [], err)
+            with self._lock:
+                self._done.append(result)
+                job, self._waiting = self._waiting, None
+                if job is None:
+                    self._thread = None

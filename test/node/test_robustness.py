@@ -19,6 +19,9 @@ callbacks directly (test/node/inprocess.py); the others run a real node over DDS
 """
 
 import math
+import signal
+import subprocess
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -27,6 +30,7 @@ import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterValue
+from rcl_interfaces.srv import GetParameters
 from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.parameter import Parameter
@@ -44,11 +48,17 @@ from checks import planar_arm_urdf
 from inprocess import InProcessNode
 from inprocess import state
 from manip_dynamics import DynamicsModel
+from manip_dynamics.core.robot_model import MAX_URDF_BYTES
 from manip_dynamics.core.robot_model import urdf_from_file
 from manip_dynamics.core.robot_model import urdf_path_from_robot_name
+from manip_dynamics.node import served_model
 from manip_dynamics.node.outputs import OUTPUTS
 from ros_harness import joint_state
+from ros_harness import node_command
+from ros_harness import NodeProcess
+from ros_harness import Probe
 from ros_harness import REPO
+from ros_harness import run_to_exit
 from ros_harness import Session
 from ros_harness import topic
 from ros_harness import wrench
@@ -417,3 +427,157 @@ def test_15_a_second_node_of_the_same_name_is_warned_about():
     finally:
         codes = [first.close()] + ([second.close()] if second else [])
         assert codes == [0] * len(codes)
+
+
+def run_args(args, timeout=20.0):
+    """Run dynamics_node with ``args`` after --ros-args; return (exit code, output)."""
+    done = subprocess.run(node_command() + ['--ros-args'] + list(args), capture_output=True,
+                          text=True, timeout=timeout)
+    return done.returncode, done.stdout + done.stderr
+
+
+def write_text(tmp_path, name, text):
+    """Write a file under tmp_path; return its path."""
+    path = tmp_path / name
+    path.write_text(text, encoding='utf-8')
+    return str(path)
+
+
+def test_16_mixed_integer_and_double_arrays_are_accepted(tmp_path):
+    """The README's own `gravity: [0, 0, -9.81]`, in a file and with -p, is served."""
+    params = write_text(tmp_path, 'mixed.yaml', '/**/dynamics_node:\n  ros__parameters:\n'
+                        '    gravity: [0, 0, -9.81]\n    wrench_timeout: 1\n')
+    node = NodeProcess(params_file=params, namespace='mixed',
+                       extra_args=['-p', 'payload.com:=[0, 0.01, 0]'])
+    probe = Probe()
+    try:
+        client = probe.node.create_client(GetParameters, '/mixed/dynamics_node/get_parameters')
+        probe.spin_until(client.service_is_ready, 20.0, 'the node', node)
+        future = client.call_async(GetParameters.Request(names=['gravity', 'payload.com']))
+        probe.spin_until(future.done, 10.0, 'parameters', node)
+        values = [list(v.double_array_value) for v in future.result().values]
+        assert values == [[0.0, 0.0, -9.81], [0.0, 0.01, 0.0]]
+        assert "integers in ['/**/dynamics_node.ros__parameters.gravity'] read as doubles" \
+            in node.output() or 'read as doubles' in node.output()
+    finally:
+        probe.close()
+        assert node.stop() == 0, node.output()
+
+
+@pytest.mark.parametrize('name, content, args, needle', [
+    ('syntax.yaml', '/**/dynamics_node:\n  ros__parameters:\n    gravity: [0, 0\n', (),
+     'is not valid YAML (line'),
+    ('list.yaml', '- just\n- a list\n', (), 'expected a mapping of node names'),
+    (None, None, ['-p', 'robot_description:=<robot name="x"><!-- a: b --></robot>'],
+     '-p robot_description: the value is not valid YAML'),
+    (None, None, ['-p', 'joints:=[a, b'], '-p joints: the value is not valid YAML'),
+])
+def test_16_yaml_errors_are_one_configuration_line(tmp_path, name, content, args, needle):
+    """A YAML error in a file or a -p value: exit 1 with one line, no traceback."""
+    argv = list(args)
+    if name:
+        argv = ['--params-file', write_text(tmp_path, name, content)] + argv
+    code, output = run_args(argv)
+    assert code == 1, output
+    assert needle in output, output
+    assert 'Traceback' not in output and output.count('configuration error') == 1, output
+
+
+def test_16_a_urdf_with_p_says_how_to_pass_it():
+    """The UR5's URDF (a comment holds ': ') given with -p: the hint names the ways."""
+    urdf = urdf_from_file(urdf_path_from_robot_name('ur5'))
+    code, output = run_args(['-p', f'robot_description:={urdf}'])
+    assert code == 1 and 'Traceback' not in output, output
+    assert 'params file' in output and 'urdf_path' in output, output
+
+
+@pytest.mark.parametrize('parameters, needle', [
+    ({'joints': []}, None),
+    ({'gravity': [0.0, 0.0, 1e308]}, 'gravity[2]: must be in [-1000.0, 1000.0]'),
+    ({'urdf_path': '/'}, 'is a directory'),
+    ({'gravity': []}, 'gravity: expected length 3, got 0'),
+])
+def test_17_start_up_messages_say_what_is_wrong(parameters, needle):
+    """joints: [] is the arm chain; absurd gravity, a directory, empty gravity are named."""
+    if needle is None:
+        session = Session(parameters, namespace='emptyjoints')
+        try:
+            assert session.get_parameters('joints') == [PANDA]
+        finally:
+            assert session.close() == 0
+        return
+    code, output, _ = run_to_exit(parameters)
+    assert code == 1 and needle in output, output
+
+
+def test_17_a_misspelled_parameter_is_warned_about():
+    """wrench_timout in the file: a warning naming the closest parameter."""
+    session = Session({'robot_model': 'panda', 'wrench_timout': 2.0}, namespace='typo')
+    try:
+        assert "unknown parameter 'wrench_timout' ignored (did you mean wrench_timeout?)" in \
+            session.node.output()
+    finally:
+        assert session.close() == 0
+
+
+def test_18_a_description_is_loaded_off_the_executor(context, monkeypatch):
+    """The robot_description is built in another thread and swapped in by the node."""
+    threads = []
+    real = served_model.load_description
+
+    def recording(urdf, options):
+        threads.append(threading.current_thread())
+        return real(urdf, options)
+    monkeypatch.setattr(served_model, 'load_description', recording)
+    node = InProcessNode(context, use_robot_description_topic=True)
+    try:
+        node.node._on_description(String(data=planar_arm_urdf()))
+        loader = node.node.loader
+        deadline = time.monotonic() + 10.0
+        while loader.busy and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert threads and threads[0] is not threading.current_thread()
+        assert node.node.server.served is None, 'swapped outside the executor'
+        node.node._check_stale()
+        assert node.node.server.served.model.n == 2
+        assert '~/torques' in node.sample(state(['joint1', 'joint2'], [0.1, 0.2]))
+    finally:
+        node.close()
+
+
+def test_18_a_description_beyond_the_size_limit_is_refused(context):
+    """A description larger than MAX_URDF_BYTES is refused by its length, the model stays."""
+    node = InProcessNode(context, robot_model='panda')
+    log = node.node.log.logger = Recorder()
+    node.node.get_logger = lambda: log
+    try:
+        big = '<robot name="big">' + ' ' * (MAX_URDF_BYTES + 1) + '</robot>'
+        node.node._on_description(String(data=big))
+        deadline = time.monotonic() + 10.0
+        while node.node.loader.busy and time.monotonic() < deadline:
+            time.sleep(0.01)
+        node.node._check_stale()
+        assert any('MAX_URDF_BYTES' in text for _, text in log.lines), log.lines
+        assert node.node.server.served.model.n == 7
+    finally:
+        node.close()
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize('after', [0.05, 0.2, 0.4, 0.8])
+def test_19_a_signal_at_any_moment_of_the_start_is_a_clean_stop(sig, after):
+    """SIGINT/SIGTERM while importing or starting: exit 0, no traceback, no hang."""
+    proc = subprocess.Popen(node_command() + ['--ros-args', '-r', '__ns:=/early'],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + after
+    while time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.005)
+    proc.send_signal(sig)
+    try:
+        output, _ = proc.communicate(timeout=10.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        output, _ = proc.communicate()
+        raise AssertionError(f'still running 10 s after {sig!r} at {after} s:\n{output}')
+    assert proc.returncode == 0, f'exit {proc.returncode} after {sig!r} at {after} s:\n{output}'
+    assert 'Traceback' not in output, output

@@ -67,7 +67,9 @@ def test_specs_are_well_formed():
     ('acceleration_source', 'guess', 'acceleration_source: must be one of zero, topic, '
      "differentiate; got 'guess'"),
     ('gravity', [0.0, -9.81], 'gravity: expected length 3, got 2'),
-    ('gravity', [0.0, float('inf'), -9.81], 'gravity[1]: must be a finite number'),
+    ('gravity', [0.0, float('inf'), -9.81], 'gravity[1]: must be in [-1000.0, 1000.0] [m/s²]'),
+    ('gravity', [0.0, 0.0, 1e308], 'gravity[2]: must be in [-1000.0, 1000.0]'),
+    ('payload.com', [0.0, 1e308, 0.0], 'payload.com[1]: must be in [-100.0, 100.0] [m]'),
     ('friction.viscous', [0.1] * 6, 'friction.viscous: expected length 7 (one per joint: '),
     ('friction.coulomb', [0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0],
      'friction.coulomb[3] (panda_joint4): must be finite and >= 0.0 [N·m (N)]'),
