@@ -32,6 +32,15 @@
     wrench_timeout: 0.5                # a wrench older than this is dropped; 0 = never [s]
     acceleration_source: topic         # zero | topic (~/reference_acceleration) | differentiate
     acceleration_filter_cutoff: 50.0   # low-pass cutoff for `differentiate` [Hz]
+    external_torque_estimator: momentum_observer  # momentum_observer (no qdd) | inverse_dynamics
+    observer_gain: 50.0                # K_O: time constant 1/K_O = 20 ms, 8 Hz bandwidth [1/s]
+    contact:                           # contact detection on the estimated external torques
+      torque_thresholds: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # per joint; 0 = off [N·m (N)]
+      release_ratio: 0.5               # contact ends below ratio x threshold (hysteresis)
+      force_threshold: 0.0             # on the estimated force norm; 0 = off [N]
+    wrench_estimate_damping: 0.01      # damped least squares of ~/estimated_wrench [m or 1]
+    wrench_estimate_directions: [force.x, force.y, force.z, torque.x, torque.y, torque.z]  # estimated
+    estimated_wrench_frame: base       # base | end_effector: axes of ~/estimated_wrench
     command_excludes_gravity: false    # true: ~/effort_command = tau - g (Franka compensates g)
     joint_state_timeout: 0.5           # no joint_states for longer: warning + stale diagnostic [s]
     diagnostics_period: 1.0            # period of /diagnostics (read-only) [s]

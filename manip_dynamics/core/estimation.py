@@ -12,15 +12,17 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""What the measured joint torques tell: forward dynamics and external-torque estimates.
+"""What the measured joint torques tell: forward dynamics and the inverse-dynamics residual.
 
 * :func:`forward_dynamics`: qdd = B^-1 (tau - C qd - F_v qd - F_s sign(qd) - g - J^T h_e),
   by Pinocchio's articulated-body algorithm (Featherstone), without forming B^-1.
 * :func:`task_space_inertia`: Lambda = (J B^-1 J^T)^-1 of the end effector.
 * :func:`external_torques`: the inverse-dynamics residual
-  tau_ext = tau_meas - (B qdd + C qd + F_v qd + F_s sign(qd) + g), which is J^T h_e for an
-  unmodelled wrench h_e exerted by the end effector (the seed's sign).
-* :func:`estimate_wrench`: h_e from tau_ext by least squares on J^T h_e = tau_ext.
+  tau_ext = tau_meas - (B qdd + C qd + F_v qd + F_s sign(qd) + g + J^T h_known), which is
+  J^T h_e for an unmodelled wrench h_e exerted by the end effector (the seed's sign).
+
+The wrench that explains tau_ext is :func:`manip_dynamics.core.wrench_estimate.estimate_wrench`
+(damped least squares, or the directions it cannot see).
 """
 
 import numpy as np
@@ -90,32 +92,18 @@ def task_space_inertia(model, q, B=None, J=None, rcond=1e-6):
     return 0.5 * (Lambda + Lambda.T)
 
 
-def external_torques(tau_measured, terms):
-    """Return tau_ext = tau_meas - (B qdd + C qd + F_v qd + F_s sign(qd) + g) [N·m].
+def external_torques(tau_measured, terms, out=None):
+    """Return the inverse-dynamics residual tau_ext = tau_meas - tau [N·m].
+
+    tau is the model's torque at the sample, B qdd + C qd + F_v qd + F_s sign(qd) + g
+    + J^T h_known, with the KNOWN wrench h_known (``~/external_wrench``) in it: the known
+    wrench is part of the model, so only the unknown one, J^T h_e, is left in tau_ext (in
+    the seed's sign: +J^T h_e for a wrench h_e the end effector exerts).
 
     Args:
         tau_measured: Measured joint torques, in joint order.
         terms: The :class:`~manip_dynamics.core.terms.DynamicsTerms` of the same state,
-            with tau planned; a wrench applied there (J^T h_e) is part of the model and
-            is not counted again.
+            with tau planned.
+        out: Optional float64 array of shape (n,) to write the residual into.
     """
-    return tau_measured - (terms.tau - terms.external)
-
-
-def estimate_wrench(J, tau_ext):
-    """Return h_e, the end-effector wrench that explains tau_ext (J^T h_e = tau_ext).
-
-    The least-squares solution of least norm: with fewer than 6 joints it is the
-    wrench of least norm that explains tau_ext; near singularities it is
-    ill-conditioned.
-
-    Args:
-        J: End-effector Jacobian in base axes (6 x n).
-        tau_ext: External torques [N·m] in the convention of :func:`external_torques`.
-
-    Returns:
-        [f; mu] in base axes [N, N·m], the wrench the end effector exerts on the
-        environment (the sign of h_e).
-    """
-    h, *_ = np.linalg.lstsq(J.T, tau_ext, rcond=None)
-    return h
+    return np.subtract(tau_measured, terms.tau, out=out)

@@ -17,8 +17,10 @@
 * :class:`ThrottledLog`: at most one line per kind of fault every :data:`THROTTLE_S`.
 * :class:`Staleness`: joint_states stopping for longer than ``joint_state_timeout``.
 * :func:`report`: the DiagnosticArray of ``/diagnostics``: the input status (rate,
-  compute time, accepted and rejected counts by reason, ages, stale) and the model
-  status (B positive definite, Bdot - 2C skew-symmetric at the latest state).
+  compute time, accepted and rejected counts by reason, ages, stale), the model
+  status (B positive definite, Bdot - 2C skew-symmetric at the latest state) and the
+  external-torque status (estimator, contact state, count and last onset, the wrench
+  estimate or why it is refused).
 """
 
 import time
@@ -207,5 +209,11 @@ def report(name, now, stats, served, last_state, stale, wrench, reference):
             status.message = ('B(q) positive definite, Bdot - 2C skew-symmetric' if healthy
                               else 'model check failed at the latest state')
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        statuses.append(status)
+        warn, message, values = served.estimate.status()
+        status = DiagnosticStatus(name=f'{name}: external torques', hardware_id=name,
+                                  message=message)
+        status.level = DiagnosticStatus.WARN if warn else DiagnosticStatus.OK
+        status.values = [KeyValue(key=k, value=_text(v)) for k, v in values.items()]
         statuses.append(status)
     return DiagnosticArray(status=statuses)

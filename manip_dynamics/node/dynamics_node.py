@@ -24,6 +24,9 @@ services and hands each callback to the module that owns the job:
 * :mod:`~manip_dynamics.node.inputs`: the wrench and reference-acceleration latches;
 * :mod:`~manip_dynamics.node.outputs`: the outputs table;
 * :mod:`~manip_dynamics.node.serve`: the per-sample hot path;
+* :mod:`~manip_dynamics.node.external_estimate`: the external-torque estimate and contact
+  detection (per model); :mod:`~manip_dynamics.node.resets`: what ``~/reset_estimator``
+  resets;
 * :mod:`~manip_dynamics.node.diagnostics`: warnings, staleness, /diagnostics;
 * :mod:`~manip_dynamics.node.runtime`: the process (main, spin, signals, exit codes).
 
@@ -48,6 +51,7 @@ from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from manip_dynamics.core.errors import ConfigurationError
@@ -67,6 +71,7 @@ from manip_dynamics.node.outputs import OUTPUT_QOS
 from manip_dynamics.node.outputs import OutputSet
 from manip_dynamics.node.parameters import AtomicParameterService
 from manip_dynamics.node.parameters import ParameterManager
+from manip_dynamics.node.resets import Resets
 from manip_dynamics.node.serve import SampleServer
 from manip_dynamics.node.served_model import ServedModel
 
@@ -122,6 +127,11 @@ class DynamicsNode(Node):
         self.create_subscription(JointTrajectory, '~/reference_acceleration',
                                  self._guarded('reference_acceleration', self._on_reference),
                                  OUTPUT_QOS)
+        #: What ~/reset_estimator resets: a component registers a callback returning
+        #: a phrase (see Resets); the external-torque estimate is the first.
+        self.resets = Resets()
+        self.resets.register('external torques', self._reset_external_estimate)
+        self.create_service(Trigger, '~/reset_estimator', self._on_reset_estimator)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # Timers on the steady clock: with use_sim_time and no /clock, ROS-time timers
         # never fire, and nothing would tell the user.
@@ -255,6 +265,7 @@ class DynamicsNode(Node):
                 self.get_logger().error(f'robot_description topic rejected, keeping the '
                                         f'current model: {error}')
                 continue
+            served.estimate.observer.reset('model')
             self.server.use(served)
             if notes:
                 self.get_logger().warning(f'new robot_description: {"; ".join(notes)}; set '
@@ -269,6 +280,15 @@ class DynamicsNode(Node):
             served.configure(snapshot)
         except DynamicsError as err:  # validated before: a snapshot the model refuses is a bug
             self.get_logger().error(f'parameters {names} not applied: {err}')
+
+    def _reset_external_estimate(self):
+        served = self.server.served
+        return None if served is None else served.estimate.reset()
+
+    def _on_reset_estimator(self, request, response):
+        response.success, response.message = self.resets.reset()
+        self.get_logger().info(f'~/reset_estimator: {response.message}')
+        return response
 
     def _check_stale(self):
         self._swap_loaded_models()

@@ -159,6 +159,73 @@ dynamics_node:
     description: Low-pass cutoff of the differentiated acceleration
     validation:
       bounds<>: [0.001, 100000.0]
+  external_torque_estimator:
+    type: string
+    default_value: momentum_observer
+    description: 'How ~/estimated_external_torques is estimated: momentum_observer (the
+      generalized-momentum observer, no qdd needed) or inverse_dynamics (tau_meas - tau,
+      with qdd from acceleration_source)'
+    validation:
+      one_of<>: [[momentum_observer, inverse_dynamics]]
+  observer_gain:
+    type: double
+    default_value: 50.0
+    unit: 1/s
+    description: 'Momentum-observer gain K_O: the estimate follows the external torques
+      with time constant 1/K_O (bandwidth K_O/2pi); a higher gain reacts faster and passes
+      more velocity noise'
+    validation:
+      gt<>: [0.0]
+  contact:
+    torque_thresholds:
+      type: double_array
+      default_value: []
+      unit: N·m (N)
+      description: 'Contact starts when any |tau_ext,i| exceeds its threshold; 0 switches a
+        joint off (all 0: no torque thresholds)'
+      validation:
+        "manip_dynamics::per_joint": []
+        lower_element_bounds<>: [0.0]
+    release_ratio:
+      type: double
+      default_value: 0.5
+      description: 'Hysteresis: contact ends when every |tau_ext,i| is below release_ratio
+        x its threshold (and the force below release_ratio x force_threshold)'
+      validation:
+        gt<>: [0.0]
+        bounds<>: [0.0, 1.0]
+    force_threshold:
+      type: double
+      default_value: 0.0
+      unit: N
+      description: 'Contact also starts when the norm of the estimated end-effector force
+        exceeds this (needs a trustworthy wrench estimate); 0 = off'
+      validation:
+        gt_eq<>: [0.0]
+  wrench_estimate_damping:
+    type: double
+    default_value: 0.01
+    unit: m or 1
+    description: 'Damping lambda of the least squares that turns tau_ext into
+      ~/estimated_wrench: bounds the force error per N·m of torque error by 1/(2 lambda)'
+    validation:
+      gt_eq<>: [0.0]
+  wrench_estimate_directions:
+    type: string_array
+    default_value: [force.x, force.y, force.z, torque.x, torque.y, torque.z]
+    description: Wrench components ~/estimated_wrench estimates (base axes); the others are
+      taken as 0
+    validation:
+      not_empty<>: []
+      unique<>: []
+      subset_of<>: [[force.x, force.y, force.z, torque.x, torque.y, torque.z]]
+  estimated_wrench_frame:
+    type: string
+    default_value: base
+    description: 'Axes of ~/estimated_wrench: base (the URDF root link) or end_effector
+      (end_effector_frame); header.frame_id names the frame'
+    validation:
+      one_of<>: [[base, end_effector]]
   command_excludes_gravity:
     type: bool
     default_value: false

@@ -40,6 +40,7 @@ from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory
@@ -49,6 +50,8 @@ from manip_dynamics.core import estimation
 from manip_dynamics.core.checks import is_positive_definite
 from manip_dynamics.core.terms import DynamicsTerms
 from manip_dynamics.core.terms import TermPlan
+from manip_dynamics.node.external_estimate import DETECTION_TERMS
+from manip_dynamics.node.external_estimate import ESTIMATE_TERMS
 
 TORQUES = '~/torques'
 #: QoS of every output: reliable, keep-last 5.
@@ -89,29 +92,44 @@ class Sample:
     Attributes:
         header: The joint_states header (stamp and frame copied to the outputs).
         tau_meas: Measured efforts in joint order, or None when the sample has none.
+        tau_ext: The external-torque estimate J^T h_e [N·m] of this sample, or None when
+            it was not computed (no efforts, nobody needs it, or it failed).
+        in_contact: Whether the contact detector is in contact after this sample.
+        estimate: The served model's
+            :class:`~manip_dynamics.node.external_estimate.ExternalEstimate`.
     """
 
-    __slots__ = ('header', 'tau_meas', '_tau_ext', '_terms')
+    __slots__ = ('header', 'tau_meas', 'tau_ext', 'in_contact', 'estimate', '_terms',
+                 '_wrench')
 
     def __init__(self):
         self.header = None
         self.tau_meas = None
-        self._tau_ext = None
+        self.tau_ext = None
+        self.in_contact = False
+        self.estimate = None
         self._terms = None
+        self._wrench = None
 
-    def start(self, header, tau_meas, terms):
+    def start(self, header, tau_meas, terms, estimate):
         """Begin a new sample."""
         self.header = header
         self.tau_meas = tau_meas
         self._terms = terms
-        self._tau_ext = None
+        self.estimate = estimate
+        self.tau_ext = None
+        self.in_contact = False
+        self._wrench = None
 
     @property
-    def tau_ext(self):
-        """The external-torque estimate of this sample, computed once when first read."""
-        if self._tau_ext is None:
-            self._tau_ext = estimation.external_torques(self.tau_meas, self._terms)
-        return self._tau_ext
+    def wrench(self):
+        """The WrenchEstimate of this sample's tau_ext, computed once when first read.
+
+        None when the sample has no tau_ext.
+        """
+        if self._wrench is None and self.tau_ext is not None:
+            self._wrench = self.estimate.wrench(self._terms, self.tau_ext)
+        return self._wrench
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,9 +141,11 @@ class Output:
         msg_type: Message class.
         needs: Terms the output reads (names of :data:`~manip_dynamics.core.terms.TERM_NAMES`).
         build: f(served) -> (message, fill): the message allocated for one model and
-            fill(terms, sample) -> True to publish, or a warning text to skip this sample
-            (None for messages whose buffers the core fills directly).
+            fill(terms, sample) -> True to publish, a warning text to skip this sample,
+            or False to skip it silently (None for messages whose buffers the core fills
+            directly).
         needs_efforts: Only for samples whose effort carries every joint.
+        needs_estimate: Reads the external-torque estimate (``sample.tau_ext``).
         enabled_by: A bool parameter that switches the output off, or None.
         stamped: Whether the message takes the sample's header (a JointState or
             JointTrajectory; other types have no header or fill it themselves).
@@ -137,6 +157,7 @@ class Output:
     build: Callable
     needs_efforts: bool = False
     enabled_by: Optional[str] = None
+    needs_estimate: bool = False
 
     @property
     def stamped(self):
@@ -260,6 +281,8 @@ def _estimated_external_torques(served):
 
     def fill(terms, sample):
         tau_ext = sample.tau_ext
+        if tau_ext is None:
+            return False
         if not np.isfinite(tau_ext).all():
             return NOT_FINITE.format(topic='~/estimated_external_torques')
         effort[:] = tau_ext
@@ -269,15 +292,35 @@ def _estimated_external_torques(served):
 
 def _estimated_wrench(served):
     msg = WrenchStamped()
-    msg.header.frame_id = served.model.base_frame
     f, m = msg.wrench.force, msg.wrench.torque
+    model, estimate = served.model, served.estimate
+    ee = model.end_effector_frame
 
     def fill(terms, sample):
-        h = estimation.estimate_wrench(terms.J, sample.tau_ext)
+        result = sample.wrench
+        if result is None:
+            return False
+        if not result.ok:
+            return f'~/estimated_wrench not published: {result.reason}'
+        h = result.wrench
+        if estimate.in_end_effector_axes:
+            h = result.in_axes(model.frame_placement(terms.q, ee)[0])
         if not np.isfinite(h).all():
             return NOT_FINITE.format(topic='~/estimated_wrench')
         msg.header.stamp = sample.header.stamp
+        msg.header.frame_id = estimate.wrench_frame
         f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in h)
+        return True
+    return msg, fill
+
+
+def _contact(served):
+    msg = Bool()
+
+    def fill(terms, sample):
+        if sample.tau_ext is None:
+            return False
+        msg.data = sample.in_contact
         return True
     return msg, fill
 
@@ -294,10 +337,12 @@ OUTPUTS = (
            enabled_by='publish_task_space_inertia'),
     Output('~/forward_acceleration', JointTrajectory, _terms('B'), _forward_acceleration,
            needs_efforts=True),
-    Output('~/estimated_external_torques', JointState, _terms('tau'),
-           _estimated_external_torques, needs_efforts=True),
-    Output('~/estimated_wrench', WrenchStamped, _terms('tau', 'J'), _estimated_wrench,
-           needs_efforts=True),
+    Output('~/estimated_external_torques', JointState, ESTIMATE_TERMS,
+           _estimated_external_torques, needs_efforts=True, needs_estimate=True),
+    Output('~/estimated_wrench', WrenchStamped, ESTIMATE_TERMS | {'J'}, _estimated_wrench,
+           needs_efforts=True, needs_estimate=True),
+    Output('~/contact', Bool, ESTIMATE_TERMS, _contact, needs_efforts=True,
+           needs_estimate=True),
     Output('~/inertia_matrix', Float64MultiArray, _terms('B'), lambda s: _matrix(s, 'B')),
     Output('~/coriolis_matrix', Float64MultiArray, _terms('C'), lambda s: _matrix(s, 'C')),
     Output('~/gravity_torques', JointState, _terms('g'), lambda s: _joint_state(s, 'g')),
@@ -328,26 +373,32 @@ class Active:
 
     Attributes:
         plan: The TermPlan (the union of the outputs' needs).
+        detection_plan: The plan of a sample that runs the estimate for contact detection
+            alone (plan plus the estimate's terms).
         entries: ((topic, publish, message, fill, stamped, needs_efforts), ...), in table
             order.
         wants_efforts: Whether any entry needs the measured efforts.
+        wants_estimate: Whether any entry reads the external-torque estimate.
         finite: (array, ones) pairs whose dot products check the result is finite.
         energy: Whether the energies are planned (and checked finite too).
         served: The ServedModel the messages belong to; topics: the active topics.
     """
 
-    __slots__ = ('plan', 'entries', 'wants_efforts', 'finite', 'energy', 'served', 'topics')
+    __slots__ = ('plan', 'detection_plan', 'entries', 'wants_efforts', 'wants_estimate',
+                 'finite', 'energy', 'served', 'topics')
 
     def __init__(self, served, outputs, publishers):
         needs = set()
         for output in outputs:
             needs |= output.needs
         self.plan = TermPlan(needs)
+        self.detection_plan = TermPlan(needs | DETECTION_TERMS)
         self.served = served
         self.topics = tuple(o.topic for o in outputs)
         self.entries = tuple((o.topic, publishers[o.topic].publish) + served.messages[o.topic]
                              + (o.stamped, o.needs_efforts) for o in outputs)
         self.wants_efforts = any(o.needs_efforts for o in outputs)
+        self.wants_estimate = any(o.needs_estimate for o in outputs)
         terms, n = served.terms, served.model.n
         finite = [(terms.tau, np.ones(n))]
         if self.plan.B:

@@ -85,6 +85,8 @@ def allowed_text(spec):
             parts.append('one of ' + ', '.join(f'`{c}`' for c in args[0]))
         elif key == 'unique<>':
             parts.append('unique')
+        elif key == 'subset_of<>':
+            parts.append('each one of ' + ', '.join(f'`{c}`' for c in args[0]))
         elif key == 'lower_element_bounds<>':
             parts.append(f'each ≥ {args[0]}')
         elif key == 'element_bounds<>':

@@ -263,6 +263,13 @@ def _unique(spec, name, value, context):
     return None
 
 
+def _subset_of(spec, name, value, context, choices):
+    unknown = [v for v in value if v not in choices]
+    if unknown:
+        return f'{unknown} not among ' + ', '.join(str(c) for c in choices)
+    return None
+
+
 def _not_empty(spec, name, value, context):
     return 'must not be empty' if len(value) == 0 else None
 
@@ -285,7 +292,8 @@ def _lower_element_bounds(spec, name, value, context, lower):
 
 #: The built-in validators the schema uses: name -> f(spec, name, value, context, *args).
 BUILT_IN = {'bounds<>': _bounds, 'gt_eq<>': _gt_eq, 'gt<>': _gt, 'one_of<>': _one_of,
-            'fixed_size<>': _fixed_size, 'unique<>': _unique, 'not_empty<>': _not_empty,
+            'fixed_size<>': _fixed_size, 'unique<>': _unique, 'subset_of<>': _subset_of,
+            'not_empty<>': _not_empty,
             'element_bounds<>': _element_bounds,
             'lower_element_bounds<>': _lower_element_bounds}
 

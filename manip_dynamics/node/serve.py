@@ -17,8 +17,10 @@
 :meth:`SampleServer.serve` gathers the model's joints from the message by name, takes
 qdd from the chosen source and h_e from the wrench latch, computes only the terms the
 subscribed outputs need (their :class:`~manip_dynamics.core.terms.TermPlan`) straight
-into the preallocated messages, checks the result is finite, fills and publishes each
-output in table order (``~/torques`` last). A bad sample is rejected whole: counted by
+into the preallocated messages, checks the result is finite, runs the external-torque
+estimate and contact detection for a sample with efforts that needs them
+(:mod:`~manip_dynamics.node.external_estimate`), fills and publishes each output in table
+order (``~/torques`` last). A bad sample is rejected whole: counted by
 reason, a throttled warning, nothing published. The work of a sample costs no Python
 loop over joints and allocates no message.
 """
@@ -95,8 +97,14 @@ class SampleServer:
             now = time.monotonic()
             h_e, fid = self.wrench.current(served, now, params.wrench_timeout)
             active = self.outputs.active(served, now)
-            terms = served.model.compute_into(served.terms, q, qd, qdd, h_e, fid,
-                                              served.friction, active.plan)
+            estimate = served.estimate
+            has_efforts = len(msg.effort) == count
+            # The estimate runs for a sample with efforts that an output reads it from,
+            # or for contact detection, which runs whether anyone listens or not.
+            estimating = has_efforts and (active.wants_estimate or estimate.detecting)
+            terms = served.model.compute_into(
+                served.terms, q, qd, qdd, h_e, fid, served.friction,
+                active.detection_plan if estimating else active.plan)
             total = terms.kinetic + terms.potential if active.energy else 0.0
             for values, ones in active.finite:
                 total += values.dot(ones)
@@ -114,10 +122,16 @@ class SampleServer:
                              f'({stats.rejected_total} so far): {err} '
                              f'({stats.rejected[reason]} rejected as {reason})')
             return False
-        tau_meas = self._efforts(msg.effort, idx, count) if active.wants_efforts else None
+        tau_meas = self._efforts(msg.effort, idx, count) \
+            if active.wants_efforts or estimating else None
         sample = self._sample
         header = msg.header
-        sample.start(header, tau_meas, terms)
+        sample.start(header, tau_meas, terms, estimate)
+        if estimating:
+            if tau_meas is not None:
+                estimate.update(terms, sample, self.log)
+        elif has_efforts:
+            estimate.idle()
         for topic, publish, message, fill, stamped, needs_efforts in active.entries:
             if needs_efforts and tau_meas is None:
                 continue
@@ -128,8 +142,9 @@ class SampleServer:
                     # the others (and ~/torques) down: skip it for this sample, count it
                     outcome = f'{topic} not published: {type(err).__name__}: {err}'
                 if outcome is not True:
-                    self.stats.skip(topic)
-                    self.log.warning(topic, outcome)
+                    if outcome:
+                        self.stats.skip(topic)
+                        self.log.warning(topic, outcome)
                     continue
             if stamped:
                 message.header = header

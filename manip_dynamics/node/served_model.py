@@ -19,8 +19,9 @@ non-empty of robot_description, urdf_path, the robot_description topic, robot_mo
 loads it with the model parameters; :class:`ServedModel` holds one loaded
 :class:`~manip_dynamics.core.model.DynamicsModel` with everything that depends on it:
 the joint-name indices of the inputs, the command order, the acceleration filter, the
-wrench frame ids, the output messages and the terms bound to their buffers, and the
-runtime settings derived from the current parameter snapshot. A model swap (a new
+wrench frame ids, the external-torque estimate (observer, tare, contact detector), the
+output messages and the terms bound to their buffers, and the runtime settings derived
+from the current parameter snapshot. A model swap (a new
 robot_description) builds a new ServedModel and replaces the old one between two samples.
 """
 
@@ -36,6 +37,7 @@ from manip_dynamics.core.errors import UnknownJointError
 from manip_dynamics.core.friction import Friction
 from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.node import outputs
+from manip_dynamics.node.external_estimate import ExternalEstimate
 from manip_dynamics.node.joint_index import NameIndex
 
 #: The parameters that choose the model source, in priority order.
@@ -136,6 +138,8 @@ class ServedModel:
         terms: DynamicsTerms whose arrays are the output messages' buffers.
         messages: {topic: (message, fill)} (see :mod:`manip_dynamics.node.outputs`).
         params: The parameter snapshot in use; friction: its Friction.
+        estimate: The external-torque estimate, contact detector and wrench estimate of
+            this model (:class:`~manip_dynamics.node.external_estimate.ExternalEstimate`).
 
     Raises:
         ConfigurationError: a command joint is not one of the model's joints.
@@ -160,6 +164,7 @@ class ServedModel:
         self.params = None
         self.friction = None
         self.terms = None
+        self.estimate = ExternalEstimate(model)
         self.messages = outputs.allocate(self)
 
     def parameter_values(self):
@@ -171,7 +176,9 @@ class ServedModel:
                 'command_joints': list(self.command_joints)}
 
     def configure(self, params):
-        """Apply a parameter snapshot (gravity, payload, friction, filter), between samples.
+        """Apply a parameter snapshot (gravity, payload, friction, filter, estimate).
+
+        Called between two samples.
 
         Raises:
             DynamicsError: a value the model refuses (the snapshot was validated, so this
@@ -193,6 +200,7 @@ class ServedModel:
             self.differentiator.set_cutoff(cutoff)
             if params.acceleration_source != self.params.acceleration_source:
                 self.differentiator.reset()
+        self.estimate.configure(params)
         self.params = params
 
 

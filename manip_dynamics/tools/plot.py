@@ -31,11 +31,19 @@ shows the kinetic and potential energy. The data comes from one of:
 
       dynamics_plot --record 5 --output live.png
 
+``--scenario push`` plots instead a push while the arm moves, simulated with the core
+(:mod:`manip_dynamics.tools.push`): per joint, the true external torque J^T h_e, the
+momentum observer's estimate and the inverse-dynamics estimate with qdd = 0, with the
+contact flag::
+
+      dynamics_plot --scenario push --robot panda --output doc/push.png
+
 Whatever the source, the plotted terms are :data:`TERMS` and they add up
 to tau sample by sample. Drawing uses matplotlib's Agg canvas: no display.
 """
 
 import argparse
+import math
 import os
 import subprocess
 import sys
@@ -48,6 +56,7 @@ import numpy as np
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.friction import Friction
 from manip_dynamics.core.model import DynamicsModel
+from manip_dynamics.tools import push
 from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
 from manip_dynamics.tools.trajectory import SinusoidTrajectory
 from manip_dynamics.tools.trajectory import wrench_is_on
@@ -228,10 +237,10 @@ def parse_args(argv):
     source.add_argument('--record', type=float, metavar='SECONDS',
                         help='record a running dynamics_node for SECONDS, then plot')
     parser.add_argument('--joints', nargs='+', help='joint names, offline (default: arm chain)')
-    parser.add_argument('--duration', type=float, default=10.0,
-                        help='trajectory length, offline [s] (default 10)')
-    parser.add_argument('--rate', type=float, default=200.0,
-                        help='samples per second, offline [Hz] (default 200)')
+    parser.add_argument('--duration', type=float,
+                        help='trajectory length, offline [s] (default 10; push: 3)')
+    parser.add_argument('--rate', type=float,
+                        help='samples per second, offline [Hz] (default 200; push: 1000)')
     parser.add_argument('--viscous', nargs='+', type=float, help='F_v per joint, offline')
     parser.add_argument('--coulomb', nargs='+', type=float, help='F_s per joint, offline')
     parser.add_argument('--no-wrench', action='store_true',
@@ -242,10 +251,27 @@ def parse_args(argv):
                         help='--record: how long to wait for the node [s] (default 30)')
     parser.add_argument('--save-recording', metavar='NPZ',
                         help='--record: keep the recording in this file')
+    parser.add_argument('--scenario', choices=('terms', 'push'), default='terms',
+                        help='offline: terms (tau split into its terms, the default) or push '
+                        '(external-torque estimates during a simulated push while moving)')
+    parser.add_argument('--gain', type=float, default=push.GAIN,
+                        help=f'--scenario push: observer gain K_O [1/s] (default {push.GAIN:g})')
+    parser.add_argument('--threshold', type=float, default=push.THRESHOLD,
+                        help='--scenario push: contact threshold of every joint [N·m] '
+                        f'(default {push.THRESHOLD:g})')
     parser.add_argument('--output', '-o', help='PNG to write (default dynamics_<robot>.png)')
     args = parser.parse_args(argv)
+    push_scenario = args.scenario == 'push'
+    if push_scenario and (args.from_recording or args.record is not None):
+        parser.error('--scenario push is simulated offline: no --from-recording or --record')
+    if args.duration is None:
+        args.duration = 3.0 if push_scenario else 10.0
+    if args.rate is None:
+        args.rate = 1000.0 if push_scenario else 200.0
     if args.duration <= 0.0 or args.rate <= 0.0:
         parser.error('--duration and --rate must be > 0')
+    if not (args.gain > 0.0 and math.isfinite(args.gain)) or not args.threshold >= 0.0:
+        parser.error('--gain must be > 0 and --threshold >= 0')
     if args.record is not None and args.record <= 0.0:
         parser.error('--record needs SECONDS > 0')
     return args
@@ -263,6 +289,11 @@ def offline_data(args):
         n = model.n
         friction = Friction(args.viscous or np.zeros(n), args.coulomb or np.zeros(n),
                             names=model.joint_names)
+    if args.scenario == 'push':
+        start = min(1.0, args.duration / 3.0)
+        pushes = ((start, start + min(1.0, args.duration / 3.0)),)
+        return push.push_data(model, friction, args.duration, args.rate, pushes,
+                              SAMPLE_WRENCH, args.gain, args.threshold)
     return trajectory_data(model, args.duration, args.rate, friction,
                            None if args.no_wrench else SAMPLE_WRENCH)
 
@@ -273,9 +304,10 @@ def default_output(args):
         return os.path.splitext(args.from_recording)[0] + '.png'
     if args.record is not None:
         return 'dynamics_recording.png'
+    suffix = '_push' if args.scenario == 'push' else ''
     if args.urdf:
-        return f'dynamics_{os.path.splitext(os.path.basename(args.urdf))[0]}.png'
-    return f'dynamics_{args.robot or "panda"}.png'
+        return f'dynamics_{os.path.splitext(os.path.basename(args.urdf))[0]}{suffix}.png'
+    return f'dynamics_{args.robot or "panda"}{suffix}.png'
 
 
 def main(argv=None):
@@ -295,7 +327,10 @@ def main(argv=None):
     except (DynamicsError, RecordingError) as err:
         print(f'dynamics_plot: {err}', file=sys.stderr)
         return 2
-    write_png(data, output)
+    if args.scenario == 'push':
+        push.write_png(data, output)
+    else:
+        write_png(data, output)
     print(f'dynamics_plot: wrote {output} ({data["t"].size} samples, '
           f'{len(data["joint_names"])} joints, {data["t"][-1] - data["t"][0]:.2f} s)')
     return 0
