@@ -253,3 +253,23 @@ def test_schema_is_valid_generate_parameter_library_input():
         spec = SCHEMA.spec(name)
         if spec.unit:
             assert entry['description'].endswith(f'[{spec.unit}]'), name
+
+
+#: Services every rclpy node with parameter services has (not the node's own contract).
+PARAMETER_SERVICES = {'describe_parameters', 'get_parameter_types', 'get_parameters',
+                      'list_parameters', 'set_parameters', 'set_parameters_atomically',
+                      'get_type_description'}
+
+
+def test_service_table_matches_node(nodes):
+    """Every service of the node besides the parameter services is in the README's
+    Services table with its type, and only those."""
+    documented = {row[0].strip('`'): row[1] for row in table_rows(readme_section('Services'))}
+    actual = {}
+    for node in nodes:
+        for service in node.services:
+            name = relative(service.srv_name, node)
+            if name.rsplit('/', 1)[-1] not in PARAMETER_SERVICES:
+                srv = service.srv_type
+                actual[name] = f'{srv.__module__.split(".")[0]}/{srv.__name__}'
+    assert documented == actual

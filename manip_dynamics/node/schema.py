@@ -266,7 +266,8 @@ def _unique(spec, name, value, context):
 def _subset_of(spec, name, value, context, choices):
     unknown = [v for v in value if v not in choices]
     if unknown:
-        return f'{unknown} not among ' + ', '.join(str(c) for c in choices)
+        return f'unknown entries {unknown}; each must be one of ' + \
+            ', '.join(str(c) for c in choices)
     return None
 
 

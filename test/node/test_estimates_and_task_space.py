@@ -117,8 +117,13 @@ def test_forward_acceleration_is_b_inverse_of_published_terms():
 
 
 def test_external_estimate_recovers_a_known_wrench():
-    """Efforts of a robot pushing with h_e (in hand axes): tau_ext = J^T h_e, h_e recovered."""
-    session = start('estimate')
+    """Efforts of a robot pushing with h_e (in hand axes): tau_ext = J^T h_e, h_e recovered.
+
+    inverse_dynamics with the exact qdd is exact at a single sample (the momentum
+    observer needs a stream, see test_external_estimate.py); undamped least squares.
+    """
+    session = start('estimate', external_torque_estimator='inverse_dynamics',
+                    wrench_estimate_damping=0.0)
     try:
         core = DynamicsModel.from_robot_name('panda')
         friction = Friction(VISCOUS, COULOMB)

@@ -366,3 +366,72 @@ def test_each_output_alone_matches_the_core(context, topic):
         np.testing.assert_allclose(out['~/torques'].effort, terms.tau, rtol=1e-12, atol=1e-12)
     finally:
         harness.close()
+
+
+ESTIMATE_TOPICS = ('~/estimated_external_torques', '~/estimated_wrench', '~/contact')
+
+
+def estimate_harness(context, robot, joints, estimator):
+    """A Harness listening to every output, the estimates too, contact detection on."""
+    n = DynamicsModel.from_robot_name(robot, joints=joints).n
+    harness = Harness(context, robot, joints, external_torque_estimator=estimator,
+                      contact__torque_thresholds=[1e6] * n, contact__force_threshold=1e6)
+    for topic in ESTIMATE_TOPICS:
+        harness.subscribed[topic] = True
+    return harness
+
+
+#: Regular poses (the wrench estimate is not refused near them).
+POSES = {7: np.array([0.3, -0.4, 0.2, -2.0, 0.1, 1.7, 0.5]), 14: np.linspace(-0.8, 0.9, 14)}
+
+
+def effort_state(names, rng, k):
+    """A JointState with efforts near a regular pose, stamped k ms after a wall-clock second."""
+    n = len(names)
+    q = POSES[n] + rng.uniform(-0.1, 0.1, n)
+    msg = state(names, q, rng.uniform(-1, 1, n), (1_700_000_000, k * 10**6))
+    msg.effort = [float(x) for x in rng.uniform(-5, 5, n)]
+    return msg
+
+
+@pytest.mark.parametrize('estimator', ['momentum_observer', 'inverse_dynamics'])
+def test_estimates_line_count_does_not_grow_with_joints(context, estimator):
+    """With the estimates, contact detection and the wrench estimate: 7 joints = 14 joints."""
+    rng = np.random.default_rng(7)
+    counts = {}
+    for robot, joints in (('panda', None), ('baxter', BAXTER)):
+        harness = estimate_harness(context, robot, joints, estimator)
+        try:
+            names = list(harness.model.joint_names)
+            msgs = [effort_state(names, rng, k) for k in range(4)]
+            harness.sample(msgs[0], refresh=True)
+            harness.sample(msgs[1], refresh=True)
+            counts[robot] = [count_lines(lambda m=m: harness.sample(m, refresh=True))
+                             for m in msgs[2:]]
+            published = [topic for topic, _ in harness.published]
+            assert published[-1] == '~/torques' and set(ESTIMATE_TOPICS) <= set(published)
+            assert published.index('~/contact') < published.index('~/torques')
+            assert harness.node.server.served.estimate.samples == 4
+        finally:
+            harness.close()
+    assert counts['panda'][0] == counts['panda'][1], counts
+    assert counts['panda'] == counts['baxter'], (
+        f'Python line events per sample with the estimates, 7 joints {counts["panda"]} vs '
+        f'14 joints {counts["baxter"]}: something on the hot path loops over joints')
+
+
+def test_estimate_messages_are_not_allocated_per_sample(context):
+    """The estimate outputs publish the same message objects and buffers every sample."""
+    harness = estimate_harness(context, 'panda', None, 'momentum_observer')
+    try:
+        rng = np.random.default_rng(8)
+        first = harness.sample(effort_state(PANDA, rng, 0), refresh=True)
+        assert set(ESTIMATE_TOPICS) <= set(first)
+        effort = first['~/estimated_external_torques'].effort
+        for k in range(1, 6):
+            out = harness.sample(effort_state(PANDA, rng, k))
+            for topic in ESTIMATE_TOPICS:
+                assert out[topic] is first[topic], f'{topic}: a new message object per sample'
+            assert out['~/estimated_external_torques'].effort is effort, 'a new effort array'
+    finally:
+        harness.close()

@@ -83,6 +83,24 @@ def test_specs_are_well_formed():
     ('payload.mass', -1.0, 'payload.mass: must be in [0.0, 10000.0] [kg]'),
     ('locked_joint_positions.panda_finger_joint1', float('nan'),
      'locked_joint_positions.panda_finger_joint1: must be a finite number'),
+    ('external_torque_estimator', 'kalman', 'external_torque_estimator: must be one of '
+     "momentum_observer, inverse_dynamics; got 'kalman'"),
+    ('observer_gain', 0.0, 'observer_gain: must be finite and > 0.0 [1/s]'),
+    ('observer_gain', float('inf'), 'observer_gain: must be finite and > 0.0'),
+    ('contact.torque_thresholds', [1.0] * 6 + [-1.0],
+     'contact.torque_thresholds[6] (panda_joint7): must be finite and >= 0.0 [N·m (N)]'),
+    ('contact.torque_thresholds', [1.0] * 3, 'contact.torque_thresholds: expected length 7'),
+    ('contact.release_ratio', 0.0, 'contact.release_ratio: must be finite and > 0.0'),
+    ('contact.release_ratio', 1.5, 'contact.release_ratio: must be in [0.0, 1.0]'),
+    ('contact.force_threshold', -1.0, 'contact.force_threshold: must be finite and >= 0.0 [N]'),
+    ('wrench_estimate_damping', float('nan'), 'wrench_estimate_damping: must be finite'),
+    ('wrench_estimate_directions', ['force.x', 'moment.z'],
+     "wrench_estimate_directions: unknown entries ['moment.z']; each must be one of force.x, "
+     'force.y'),
+    ('wrench_estimate_directions', [], 'wrench_estimate_directions: must not be empty'),
+    ('wrench_estimate_directions', ['force.x', 'force.x'], 'names must be unique'),
+    ('estimated_wrench_frame', 'panda_hand', 'estimated_wrench_frame: must be one of base, '
+     'end_effector'),
 ])
 def test_invalid_values_are_refused_with_a_named_reason(name, value, needle):
     """Each validator names the parameter, the expectation (with the unit) and the value."""

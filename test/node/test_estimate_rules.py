@@ -1,0 +1,362 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The node's rules for the external-torque estimate, against closed forms, in-process.
+
+An arm held still by a torque g(q) + J^T h_e has a constant external torque, for which
+the observer's output is exactly the first-order step response
+(1 - exp(-K_O (t - t0))) J^T h_e at every sample whatever the steps: that closed form
+checks the sign, the use of the header stamps (irregular steps), every restart rule
+(non-increasing stamp, a gap over joint_state_timeout, ~/reset_estimator, a change of
+estimator, a model swap), a runtime gain change, and samples without efforts. The
+inverse-dynamics estimate is exact per sample, which times the contact hysteresis sample
+by sample. Then the wrench refusals (3 joints, a singular pose), the frames, and no NaN
+ever published.
+"""
+
+import math
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from test_external_estimate import context  # noqa: F401 - the module's rclpy Context
+from test_external_estimate import diagnostics
+from test_external_estimate import ESTIMATES
+from test_external_estimate import harness
+from test_external_estimate import Warnings
+
+from checks import assert_allclose
+from manip_dynamics import DynamicsModel
+from manip_dynamics.core.robot_model import urdf_from_file
+from manip_dynamics.core.robot_model import urdf_path_from_robot_name
+from manip_dynamics.node.dynamics_node import DynamicsNode
+
+Q = np.array([0.3, -0.4, 0.2, -2.0, 0.1, 1.7, 0.5])   # a regular Panda pose
+H = np.array([4.0, -2.0, -20.0, 0.3, 0.1, 0.5])       # pushing down on a table, base axes
+EST = '~/estimated_external_torques'
+
+
+def hold(names, q, tau, t, velocity=True):
+    """A JointState of an arm at rest at q measuring tau, stamped t [s] (None: no efforts)."""
+    msg = JointState(name=list(names), position=[float(x) for x in q])
+    if velocity:
+        msg.velocity = [0.0] * len(names)
+    if tau is not None:
+        msg.effort = [float(x) for x in tau]
+    sec = math.floor(t)
+    msg.header.stamp = Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)))
+    return msg
+
+
+def held(node, q=Q, h=H):
+    """Return (tau_meas, J^T h) of the arm held at q pushing with h (from the core)."""
+    model = node.model
+    external = model.jacobian(q).T @ h
+    return model.gravity_torques(q) + external, external
+
+
+def estimate(node, msg):
+    """Feed one sample; return its published estimate (None if none was published)."""
+    out = node.sample(msg)
+    return None if EST not in out else np.array(out[EST].effort)
+
+
+def step(t, t0, gain, value):
+    """The first-order step response (1 - exp(-K (t - t0))) value."""
+    return -math.expm1(-gain * (t - t0)) * value
+
+
+def test_sign_stamps_restarts_and_gain_follow_the_closed_form(context):  # noqa: F811
+    """Irregular stamps, then each restart rule and a gain change, sample by sample."""
+    node = harness(context, joint_state_timeout=0.05)
+    try:
+        names = node.model.joint_names
+        tau, ext = held(node)
+        assert ext[1] > 5.0, 'pushing down loads joint 2 positively: tau_ext = +J^T h_e'
+        node.sample(hold(names, Q, tau, 100.0), refresh=True)
+        t0, gain, e = 100.0, 50.0, None
+        rng = np.random.default_rng(3)
+        t = 100.0
+        for dt in rng.uniform(0.0005, 0.004, 40):  # irregular steps, all under the timeout
+            t = round((t + dt) * 1e9) / 1e9         # the stamp's own value (whole ns)
+            e = estimate(node, hold(names, Q, tau, t))
+            assert_allclose(e, step(t, t0, gain, ext), 1e-9, f'step response at {t - t0:.4f}')
+        # A repeated stamp restarts: 0 there, then the step again from that sample.
+        assert not estimate(node, hold(names, Q, tau, t)).any()
+        t0 = t
+        for _ in range(5):
+            t += 0.002
+            e = estimate(node, hold(names, Q, tau, t))
+        assert_allclose(e, step(t, t0, gain, ext), 1e-9, 'after a repeated stamp')
+        # Samples without efforts publish no estimate and are stepped over (gap < timeout).
+        assert estimate(node, hold(names, Q, None, t + 0.01)) is None
+        t += 0.02
+        assert_allclose(estimate(node, hold(names, Q, tau, t)), step(t, t0, gain, ext), 1e-9,
+                        'across samples without efforts')
+        # A gap longer than joint_state_timeout restarts.
+        t += 0.06
+        assert not estimate(node, hold(names, Q, tau, t)).any()
+        t0 = t
+        # A runtime gain change keeps the state: e_k = a e_k-1 + (1 - a) tau_ext, a = e^-K dt.
+        for _ in range(10):
+            t += 0.001
+            e = estimate(node, hold(names, Q, tau, t))
+        assert node.node.set_parameters([Parameter('observer_gain', value=10.0)])[0].successful
+        for _ in range(10):
+            t += 0.001
+            a = math.exp(-10.0 * 0.001)
+            e = a * e + (1.0 - a) * ext
+            assert_allclose(estimate(node, hold(names, Q, tau, t)), e, 1e-9, 'new gain')
+        # ~/reset_estimator: 0 at the next sample, then the step from there.
+        success, message = node.node.resets.reset()
+        assert success and 'momentum observer' in message, message
+        t += 0.001
+        assert not estimate(node, hold(names, Q, tau, t)).any()
+        t0, gain = t, 10.0
+        t += 0.003
+        assert_allclose(estimate(node, hold(names, Q, tau, t)), step(t, t0, gain, ext), 1e-9,
+                        'after reset')
+        _, _, values = diagnostics(node)['external torques']
+        assert values['observer_last_restart'].startswith('reset'), values
+        assert values['observer_restarts'] == '4'  # first, stamp, gap, reset
+    finally:
+        node.close()
+
+
+def test_inverse_dynamics_tare_and_estimator_switch(context):  # noqa: F811
+    """The tare stores the next residual as bias; switching estimators starts afresh."""
+    node = harness(context, external_torque_estimator='inverse_dynamics')
+    try:
+        names = node.model.joint_names
+        tau, ext = held(node)
+        error = np.linspace(-0.5, 0.7, 7)        # a model error, e.g. an unmodelled cable
+        node.sample(hold(names, Q, tau + error, 10.0), refresh=True)
+        assert_allclose(estimate(node, hold(names, Q, tau + error, 10.001)), ext + error, 1e-9,
+                        'inverse dynamics: the residual, model error included')
+        success, message = node.node.resets.reset()
+        assert success and 'inverse-dynamics' in message, message
+        assert not estimate(node, hold(names, Q, tau + error, 10.002)).any()
+        free = node.model.gravity_torques(Q) + error
+        assert_allclose(estimate(node, hold(names, Q, free, 10.003)), -ext, 1e-9,
+                        'the push released after the tare')
+        assert node.node.set_parameters(
+            [Parameter('external_torque_estimator', value='momentum_observer')])[0].successful
+        assert not estimate(node, hold(names, Q, tau, 10.004)).any(), 'the observer restarts'
+        assert_allclose(estimate(node, hold(names, Q, tau, 10.006)),
+                        step(10.006, 10.004, 50.0, ext), 1e-9, 'observer after the switch')
+        assert node.node.set_parameters(
+            [Parameter('external_torque_estimator', value='inverse_dynamics')])[0].successful
+        assert_allclose(estimate(node, hold(names, Q, tau, 10.007)), ext, 1e-9,
+                        'the bias was forgotten on the switch')
+        bad = node.node.set_parameters([Parameter('external_torque_estimator', value='kalman')])
+        assert not bad[0].successful and 'momentum_observer' in bad[0].reason
+        assert not node.node.set_parameters([Parameter('observer_gain', value=0.0)])[0] \
+            .successful
+    finally:
+        node.close()
+
+
+def test_contact_hysteresis_sample_by_sample(context):  # noqa: F811
+    """Onset above the threshold, release below ratio x threshold only, warnings, counts."""
+    node = harness(context, external_torque_estimator='inverse_dynamics',
+                   contact__torque_thresholds=[5.0, 2.0, 5.0, 5.0, 5.0, 5.0, 5.0],
+                   contact__release_ratio=0.5)
+    warnings = Warnings(node)
+    try:
+        names = node.model.joint_names
+        g = node.model.gravity_torques(Q)
+        levels = [0.0, 1.0, 2.5, 1.5, 1.1, 0.9, 1.5, 1.9, -2.1, -1.2, 0.2]
+        expected = [False, False, True, True, True, False, False, False, True, True, False]
+        flags = []
+        for k, level in enumerate(levels):
+            tau = g.copy()
+            tau[1] += level
+            out = node.sample(hold(names, Q, tau, 50.0 + 0.001 * k), refresh=k == 0)
+            flags.append(out['~/contact'].data)
+        assert flags == expected
+        onsets = [line for line in warnings.lines if line.startswith('contact #')]
+        assert onsets and 'panda_joint2 +2.5 N·m (threshold 2)' in onsets[0], warnings.lines
+        level, message, values = diagnostics(node)['external torques']
+        assert values['contact_count'] == '2' and values['in_contact'] == 'False'
+        assert float(values['last_onset_stamp']) == pytest.approx(50.008)
+        assert float(values['last_release_stamp']) == pytest.approx(50.010)
+        assert values['last_onset_joints'] == 'panda_joint2'
+    finally:
+        node.close()
+
+
+def test_detection_runs_with_nobody_subscribed_and_a_force_threshold(context):  # noqa: F811
+    """Thresholds set, no subscriber: only ~/torques goes out, yet contact is detected."""
+    node = harness(context, subscribed=(), external_torque_estimator='inverse_dynamics',
+                   contact__torque_thresholds=[100.0] * 7, contact__force_threshold=15.0,
+                   wrench_estimate_damping=0.0)
+    warnings = Warnings(node)
+    try:
+        names = node.model.joint_names
+        tau, _ = held(node)            # |f| = 20.5 N > 15 N, every torque below 100 N·m
+        free = node.model.gravity_torques(Q)
+        for k, sent in enumerate((free, tau, tau, 0.5 * (tau + free), free)):
+            assert list(node.sample(hold(names, Q, sent, 7.0 + 0.001 * k), refresh=True)) == \
+                ['~/torques']
+            if k == 1:
+                assert any('estimated force 20.5 N (threshold 15)' in line
+                           for line in warnings.lines), warnings.lines
+        _, _, values = diagnostics(node)['external torques']
+        # Half the force (10.25 N) is above the release level 7.5 N: released only at free.
+        assert values['contact_count'] == '1' and values['in_contact'] == 'False'
+        assert float(values['last_release_stamp']) == pytest.approx(7.004)
+        assert node.node.set_parameters_atomically([
+            Parameter('contact.torque_thresholds', value=[0.0] * 7),
+            Parameter('contact.force_threshold', value=0.0)]).successful
+        estimated = node.node.server.served.estimate.samples
+        node.sample(hold(names, Q, tau, 8.0), refresh=True)
+        assert node.node.server.served.estimate.samples == estimated, 'detection off: idle'
+        assert diagnostics(node)['external torques'][2]['contact_detection'] == 'off'
+    finally:
+        node.close()
+
+
+def wrench_of(msg):
+    """Return [f; mu] of a WrenchStamped."""
+    f, m = msg.wrench.force, msg.wrench.torque
+    return np.array([f.x, f.y, f.z, m.x, m.y, m.z])
+
+
+def test_estimated_wrench_frames_and_refusals(context):  # noqa: F811
+    """Base and end-effector axes; refused at a singular pose, with the direction named."""
+    node = harness(context, external_torque_estimator='inverse_dynamics',
+                   wrench_estimate_damping=0.0)
+    warnings = Warnings(node)
+    try:
+        names = node.model.joint_names
+        tau, _ = held(node)
+        out = node.sample(hold(names, Q, tau, 1.0), refresh=True)
+        assert out['~/estimated_wrench'].header.frame_id == 'panda_link0'
+        assert_allclose(wrench_of(out['~/estimated_wrench']), H, 1e-8, 'base axes')
+        assert node.node.set_parameters(
+            [Parameter('estimated_wrench_frame', value='end_effector')])[0].successful
+        out = node.sample(hold(names, Q, tau, 1.001))
+        R, _ = node.model.frame_placement(Q, 'panda_hand')
+        assert out['~/estimated_wrench'].header.frame_id == 'panda_hand'
+        assert_allclose(wrench_of(out['~/estimated_wrench']), np.r_[R.T @ H[:3], R.T @ H[3:]],
+                        1e-8, 'end-effector axes')
+        singular = np.zeros(7)
+        out = node.sample(hold(names, singular, held(node, singular)[0], 1.002))
+        assert '~/estimated_wrench' not in out and EST in out and '~/contact' in out
+        assert any('~/estimated_wrench not published: singular configuration' in line
+                   for line in warnings.lines), warnings.lines
+        level, message, values = diagnostics(node)['external torques']
+        assert level == DiagnosticStatus.WARN
+        assert 'no joint torque reveals the wrench direction' in message
+        assert values['wrench_refusals'] == '1'
+        out = node.sample(hold(names, Q, tau, 1.003))
+        assert '~/estimated_wrench' in out
+        assert diagnostics(node)['external torques'][0] == DiagnosticStatus.OK
+    finally:
+        node.close()
+
+
+def test_three_joints_refuse_six_directions_and_serve_the_forces(context):  # noqa: F811
+    """3 joints: no 6-D wrench (the directions named); the three forces when asked alone."""
+    joints = ['panda_joint1', 'panda_joint2', 'panda_joint4']
+    node = harness(context, joints=joints, external_torque_estimator='inverse_dynamics',
+                   wrench_estimate_damping=0.0)
+    warnings = Warnings(node)
+    try:
+        q = np.array([0.3, -0.4, -2.0])
+        f = np.array([3.0, -2.0, -10.0, 0.0, 0.0, 0.0])
+        tau, _ = held(node, q, f)
+        out = node.sample(hold(joints, q, tau, 2.0), refresh=True)
+        assert '~/estimated_wrench' not in out and EST in out
+        _, message, _ = diagnostics(node)['external torques']
+        assert 'only 3 joint(s) for 6 wrench direction(s)' in message, message
+        assert any('not published: only 3 joint(s)' in line for line in warnings.lines)
+        assert node.node.set_parameters([Parameter(
+            'wrench_estimate_directions', value=['force.x', 'force.y', 'force.z'])])[0] \
+            .successful
+        out = node.sample(hold(joints, q, tau, 2.001))
+        assert_allclose(wrench_of(out['~/estimated_wrench']), f, 1e-8, 'the forces alone')
+        bad = node.node.set_parameters([Parameter('wrench_estimate_directions',
+                                                  value=['force.x', 'force.w'])])
+        assert not bad[0].successful and "unknown entries ['force.w']" in bad[0].reason
+    finally:
+        node.close()
+
+
+def test_no_nan_or_inf_is_ever_published(context):  # noqa: F811
+    """Random, huge, NaN and backwards inputs: every published number is finite."""
+    rng = np.random.default_rng(9)
+    for estimator in ('momentum_observer', 'inverse_dynamics'):
+        node = harness(context, subscribed=ESTIMATES + ('~/forward_acceleration',),
+                       external_torque_estimator=estimator, wrench_timeout=0.0,
+                       contact__torque_thresholds=[1.0] * 7, contact__force_threshold=5.0)
+        try:
+            wrench = WrenchStamped()
+            wrench.header.frame_id = 'panda_hand'
+            wrench.wrench.force.z = 30.0
+            node.node._on_wrench(wrench)
+            names = node.model.joint_names
+            published = 0
+            for k in range(300):
+                q = rng.uniform(-3, 3, 7) if k % 7 else np.zeros(7)
+                tau = rng.choice([1.0, 1e3, 1e150, 1e300]) * rng.standard_normal(7)
+                if k % 11 == 0:
+                    tau[k % 7] = rng.choice([math.nan, math.inf, -math.inf])
+                msg = hold(names, q, tau, 5.0 + 0.001 * (k % 50))  # stamps jump back too
+                msg.velocity = list(rng.choice([0.0, 1.0, 1e100]) * rng.standard_normal(7))
+                for topic, out in node.sample(msg, refresh=k == 0).items():
+                    published += 1
+                    values = [getattr(out, f) for f in ('effort', 'position', 'velocity',
+                                                        'data') if hasattr(out, f)]
+                    if hasattr(out, 'wrench'):
+                        values.append(wrench_of(out))
+                    if hasattr(out, 'points'):
+                        values += [out.points[0].accelerations]
+                    for v in values:
+                        assert np.isfinite(np.asarray(v, dtype=float)).all(), (topic, v)
+            assert published > 300
+        finally:
+            node.close()
+
+
+def test_model_swap_restarts_the_observer(context):  # noqa: F811
+    """A new robot_description builds a new observer: 0 at its first sample ('model')."""
+    node = DynamicsNode(context=context, namespace='/swap_estimate', parameter_overrides=[
+        Parameter('use_robot_description_topic', value=True)])
+    try:
+        for publisher in node.outputs.publishers.values():
+            publisher.publish = lambda msg: None
+        urdf = urdf_from_file(urdf_path_from_robot_name('panda'))
+        names = [f'panda_joint{i}' for i in range(1, 8)]
+        core = DynamicsModel.from_robot_name('panda')
+        tau = core.gravity_torques(Q) + core.jacobian(Q).T @ H
+        node._on_description(String(data=urdf))
+        first = node.server.served
+        node.outputs.publishers[EST].get_subscription_count = lambda: 1
+        for k in range(3):
+            node._on_joint_state(hold(names, Q, tau, 3.0 + 0.01 * k))
+        assert first.estimate.tau_ext.any()
+        node._on_description(String(data=urdf))
+        second = node.server.served
+        assert second is not first and second.estimate is not first.estimate
+        node._on_joint_state(hold(names, Q, tau, 3.03))
+        assert not second.estimate.tau_ext.any()
+        assert second.estimate.last_restart[0] == 'model'
+    finally:
+        node.destroy_node()
