@@ -26,6 +26,7 @@ ever published.
 """
 
 import math
+import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -335,6 +336,15 @@ def test_no_nan_or_inf_is_ever_published(context):  # noqa: F811
             node.close()
 
 
+def swap(node, urdf):
+    """Hand the node a robot_description; wait for its loader and swap on the executor."""
+    node._on_description(String(data=urdf))
+    deadline = time.monotonic() + 20.0
+    while node.loader.busy and time.monotonic() < deadline:
+        time.sleep(0.01)
+    node._check_stale()
+
+
 def test_model_swap_restarts_the_observer(context):  # noqa: F811
     """A new robot_description builds a new observer: 0 at its first sample ('model')."""
     node = DynamicsNode(context=context, namespace='/swap_estimate', parameter_overrides=[
@@ -346,13 +356,13 @@ def test_model_swap_restarts_the_observer(context):  # noqa: F811
         names = [f'panda_joint{i}' for i in range(1, 8)]
         core = DynamicsModel.from_robot_name('panda')
         tau = core.gravity_torques(Q) + core.jacobian(Q).T @ H
-        node._on_description(String(data=urdf))
+        swap(node, urdf)
         first = node.server.served
         node.outputs.publishers[EST].get_subscription_count = lambda: 1
         for k in range(3):
             node._on_joint_state(hold(names, Q, tau, 3.0 + 0.01 * k))
         assert first.estimate.tau_ext.any()
-        node._on_description(String(data=urdf))
+        swap(node, urdf)
         second = node.server.served
         assert second is not first and second.estimate is not first.estimate
         node._on_joint_state(hold(names, Q, tau, 3.03))
