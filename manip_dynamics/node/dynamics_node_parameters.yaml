@@ -181,16 +181,17 @@ dynamics_node:
       type: double_array
       default_value: []
       unit: N·m (N)
-      description: 'Contact starts when any |tau_ext,i| exceeds its threshold; 0 switches a
-        joint off (all 0: no torque thresholds)'
+      description: 'Contact starts when the estimated external torque of any joint exceeds
+        its threshold in magnitude; 0 switches a joint off (all 0: no torque thresholds)'
       validation:
         "manip_dynamics::per_joint": []
         lower_element_bounds<>: [0.0]
     release_ratio:
       type: double
       default_value: 0.5
-      description: 'Hysteresis: contact ends when every |tau_ext,i| is below release_ratio
-        x its threshold (and the force below release_ratio x force_threshold)'
+      description: 'Hysteresis: contact ends when the external torque of every joint is
+        below release_ratio x its threshold in magnitude (and the force below release_ratio x
+        force_threshold)'
       validation:
         gt<>: [0.0]
         bounds<>: [0.0, 1.0]
