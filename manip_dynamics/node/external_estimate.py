@@ -94,6 +94,7 @@ class ExternalEstimate:
         self.wrench_frame = model.base_frame
         self.last_wrench = None
         self.wrench_refusals = 0
+        self._wrench_calls = 0
         self.samples = 0
         self.failures = 0
         self.restarts = 0
@@ -204,6 +205,7 @@ class ExternalEstimate:
         J = terms.J if terms.J is not None else self.model.jacobian(terms.q)
         result = estimate_wrench(J, tau_ext, self.damping, DEFAULT_RCOND, self.directions)
         self.last_wrench = result
+        self._wrench_calls += 1
         if not result.ok:
             self.wrench_refusals += 1
         return result
@@ -220,10 +222,11 @@ class ExternalEstimate:
                 f'({self.estimator}): over threshold: {", ".join(parts)}')
 
     def status(self):
-        """Return (warn, message, values) for /diagnostics.
+        """Return (warn, message, values) for /diagnostics; starts a new reporting window.
 
-        warn is True when the last wrench estimate was refused (the message says why,
-        naming the unobservable directions).
+        warn is True when the last wrench estimate of the window was refused (the message
+        says why, naming the unobservable directions); a window without any wrench
+        estimate (nobody asks for one) reports none.
         """
         d = self.detector
         values = {
@@ -244,7 +247,8 @@ class ExternalEstimate:
             'last_release_stamp': self._stamp(d.last_release),
             'wrench_refusals': self.wrench_refusals,
         }
-        result = self.last_wrench
+        result = self.last_wrench if self._wrench_calls else None
+        self._wrench_calls = 0
         warn = result is not None and not result.ok
         if result is None:
             values['wrench_estimate'] = 'not asked for'

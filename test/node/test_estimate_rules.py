@@ -269,6 +269,11 @@ def test_estimated_wrench_frames_and_refusals(context):  # noqa: F811
         out = node.sample(hold(names, Q, tau, 1.003))
         assert '~/estimated_wrench' in out
         assert diagnostics(node)['external torques'][0] == DiagnosticStatus.OK
+        # Nobody asks for the wrench any more: no stale refusal on /diagnostics.
+        node.subscribed['~/estimated_wrench'] = False
+        node.sample(hold(names, singular, held(node, singular)[0], 1.004), refresh=True)
+        level, _, values = diagnostics(node)['external torques']
+        assert level == DiagnosticStatus.OK and values['wrench_estimate'] == 'not asked for'
     finally:
         node.close()
 
