@@ -42,11 +42,14 @@
     wrench_estimate_directions: [force.x, force.y, force.z, torque.x, torque.y, torque.z]  # estimated
     estimated_wrench_frame: base       # base | end_effector: axes of ~/estimated_wrench
     command_excludes_gravity: false    # true: ~/effort_command = tau - g (Franka compensates g)
+    command_clamp_to_limits: false     # true: clamp ~/effort_command to the URDF effort limits
     joint_state_timeout: 0.5           # no joint_states for longer: warning + stale diagnostic [s]
     diagnostics_period: 1.0            # period of /diagnostics (read-only) [s]
     payload:                           # a body held by the end effector (runtime)
       mass: 0.0                        # [kg]; 0 = none
       com: [0.0, 0.0, 0.0]             # CoM in the end-effector frame [m]
       inertia: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # ixx ixy ixz iyy iyz izz about the CoM [kg·m^2]
+    payload_estimation:
+      window: 120.0                    # ~/estimate_payload fits the still samples of this last span [s]
     publish_jacobian: true             # ~/jacobian, 6 x n in base axes (read-only)
     publish_task_space_inertia: true   # ~/task_space_inertia when J has full row rank (read-only)

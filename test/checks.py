@@ -318,3 +318,27 @@ def reference_model_from_urdf(urdf, joints):
     if locked:
         model = pin.buildReducedModel(model, locked, pin.neutral(model))
     return model
+
+
+def welded_torques(urdf, joints, ee, mass, q):
+    """Gravity torques of the URDF with a point mass welded at ee, by Pinocchio alone."""
+    reference = reference_model_from_urdf(welded_urdf(urdf, ee, mass, (0, 0, 0), (0,) * 6),
+                                          joints)
+    return pin.computeGeneralizedGravity(reference, reference.createData(), q)
+
+
+def bisected_capacity(urdf, joints, ee, limits, q):
+    """Return the largest welded point mass whose gravity torques stay within the limits."""
+    def holds(mass):
+        return bool(np.all(np.abs(welded_torques(urdf, joints, ee, mass, q)) <= limits))
+
+    if not holds(0.0):
+        return 0.0
+    low, high = 0.0, 1.0
+    while holds(high):
+        low, high = high, 2.0 * high
+        assert high < 1e6, 'no limit reached'
+    for _ in range(60):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if holds(middle) else (low, middle)
+    return low

@@ -94,8 +94,11 @@ def torques_per_kilogram(model, q) -> np.ndarray:
         [N·m/kg] per joint, in the package's sign (added to g(q) it is the
         torque the joints must produce to hold the mass still).
     """
-    J_P = model.jacobian(q)[:3]
-    return -J_P.T @ model.gravity
+    return _per_kilogram(model.jacobian(q), model.gravity)
+
+
+def _per_kilogram(J, g0):
+    return -np.asarray(J)[:3].T @ np.asarray(g0, dtype=float)
 
 
 def capacity_per_joint(model, q, limits=None) -> np.ndarray:
@@ -114,10 +117,32 @@ def capacity_per_joint(model, q, limits=None) -> np.ndarray:
     Returns:
         Masses [kg], one per joint.
     """
-    limits = effort_limits(model) if limits is None else _as_limits(limits, model.n)
-    g = model.gravity_torques(q)
-    a = torques_per_kilogram(model, q)
-    capacity = np.full(model.n, np.inf)
+    limits = effort_limits(model) if limits is None else limits
+    return capacity_from_terms(model.gravity_torques(q), model.jacobian(q), model.gravity,
+                               limits)
+
+
+def capacity_from_terms(g, J, g0, limits) -> np.ndarray:
+    """Return :func:`capacity_per_joint` from terms already computed at the pose.
+
+    For a caller that has g(q) and the end-effector Jacobian at hand (the node's
+    planned terms), so that neither is computed twice.
+
+    Args:
+        g: Gravity torques g(q) of the model with its payload [N·m or N].
+        J: End-effector Jacobian [J_P; J_O] in base axes (6 x n).
+        g0: Gravity acceleration in the base frame [m/s^2].
+        limits: Effort limits, one per joint (+inf: none).
+
+    Returns:
+        Masses [kg], one per joint (0: already over; +inf: not limited or not loaded).
+    """
+    g = np.asarray(g, dtype=float).reshape(-1)
+    a = _per_kilogram(J, g0)
+    if a.size != g.size:
+        raise DimensionError('Jacobian columns', a.size, g.size)
+    limits = _as_limits(limits, g.size)
+    capacity = np.full(g.size, np.inf)
     # Moving along a from g, joint i first meets +L_i if a_i > 0, -L_i if a_i < 0.
     with np.errstate(divide='ignore', invalid='ignore'):
         room = np.where(a > 0.0, limits - g, limits + g)

@@ -27,6 +27,8 @@ services and hands each callback to the module that owns the job:
 * :mod:`~manip_dynamics.node.external_estimate`: the external-torque estimate and contact
   detection (per model); :mod:`~manip_dynamics.node.resets`: what ``~/reset_estimator``
   resets;
+* :mod:`~manip_dynamics.node.payload_feature`: ~/payload and the payload estimation;
+* :mod:`~manip_dynamics.node.torque_limits`: the URDF's effort limits;
 * :mod:`~manip_dynamics.node.diagnostics`: warnings, staleness, /diagnostics;
 * :mod:`~manip_dynamics.node.runtime`: the process (main, spin, signals, exit codes).
 
@@ -71,6 +73,7 @@ from manip_dynamics.node.outputs import OUTPUT_QOS
 from manip_dynamics.node.outputs import OutputSet
 from manip_dynamics.node.parameters import AtomicParameterService
 from manip_dynamics.node.parameters import ParameterManager
+from manip_dynamics.node.payload_feature import PayloadFeature
 from manip_dynamics.node.resets import Resets
 from manip_dynamics.node.serve import SampleServer
 from manip_dynamics.node.served_model import ServedModel
@@ -120,6 +123,7 @@ class DynamicsNode(Node):
         self.server = SampleServer(self.outputs, self.wrench, self.reference, self.stats,
                                    self.log)
         self.server.use(served)
+        self.payload = PayloadFeature(self, self.server)
         self.create_subscription(JointState, 'joint_states', self._on_joint_state,
                                  JOINT_STATE_QOS)
         self.create_subscription(WrenchStamped, '~/external_wrench',
@@ -131,6 +135,7 @@ class DynamicsNode(Node):
         #: a phrase (see Resets); the external-torque estimate is the first.
         self.resets = Resets()
         self.resets.register('external torques', self._reset_external_estimate)
+        self.resets.register('payload estimator', self.payload.reset)
         self.create_service(Trigger, '~/reset_estimator', self._on_reset_estimator)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # Timers on the steady clock: with use_sim_time and no /clock, ROS-time timers
@@ -150,6 +155,7 @@ class DynamicsNode(Node):
             self.get_logger().info('waiting for the robot_description topic')
         else:
             self._log_ready(served)
+            self.payload.publish(served)
 
     # -- start-up -------------------------------------------------------------------------
 
@@ -271,6 +277,7 @@ class DynamicsNode(Node):
                 self.get_logger().warning(f'new robot_description: {"; ".join(notes)}; set '
                                           'them again for its joints')
             self._log_ready(served)
+            self.payload.publish(served)
 
     def _on_parameters(self, snapshot, names):
         served = self.server.served
@@ -280,6 +287,9 @@ class DynamicsNode(Node):
             served.configure(snapshot)
         except DynamicsError as err:  # validated before: a snapshot the model refuses is a bug
             self.get_logger().error(f'parameters {names} not applied: {err}')
+            return
+        if any(name.startswith('payload.') for name in names):
+            self.payload.publish(served)
 
     def _reset_external_estimate(self):
         served = self.server.served
@@ -305,6 +315,10 @@ class DynamicsNode(Node):
         msg = diagnostics.report(self.get_fully_qualified_name(), time.monotonic(),
                                  self.stats, self.server.served, self.server.last_state,
                                  self.staleness.stale, self.wrench, self.reference)
+        served = self.server.served
+        if served is not None:
+            msg.status.append(served.limits.status(self.get_fully_qualified_name(),
+                                                   served.params.command_clamp_to_limits))
         msg.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(msg)
 

@@ -232,6 +232,11 @@ dynamics_node:
     default_value: false
     description: Leave g out of ~/effort_command, for robots that compensate gravity
       themselves (Franka, UR)
+  command_clamp_to_limits:
+    type: bool
+    default_value: false
+    description: Clamp ~/effort_command to the URDF's effort limits (clamped samples are
+      counted on /diagnostics)
   joint_state_timeout:
     type: double
     default_value: 0.5
@@ -276,6 +281,15 @@ dynamics_node:
         fixed_size<>: [6]
         "manip_dynamics::finite": []
         "manip_dynamics::physical_payload": []
+  payload_estimation:
+    window:
+      type: double
+      default_value: 120.0
+      unit: s
+      description: ~/estimate_payload fits the quasi-static samples stamped at most this
+        long before the newest one
+      validation:
+        bounds<>: [1.0, 3600.0]
 
   # --- optional outputs (read-only) ---
   publish_jacobian:

@@ -41,6 +41,7 @@ from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
+from std_msgs.msg import Float64
 from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory
@@ -52,6 +53,7 @@ from manip_dynamics.core.terms import DynamicsTerms
 from manip_dynamics.core.terms import TermPlan
 from manip_dynamics.node.external_estimate import DETECTION_TERMS
 from manip_dynamics.node.external_estimate import ESTIMATE_TERMS
+from manip_dynamics.node.torque_limits import capacity_output
 
 TORQUES = '~/torques'
 #: QoS of every output: reliable, keep-last 5.
@@ -213,6 +215,8 @@ def _effort_command(served):
     def fill(terms, sample):
         command = terms.tau - terms.g if served.params.command_excludes_gravity else terms.tau
         data[:] = command if identity else command[index]
+        if served.params.command_clamp_to_limits:
+            served.limits.clamp(data)
         return True
     return msg, fill
 
@@ -354,6 +358,7 @@ OUTPUTS = (
            lambda s: _joint_state(s, 'external')),
     Output('~/energy', Float64MultiArray, _terms('kinetic', 'potential'), _energy),
     Output('~/effort_command', Float64MultiArray, _terms('tau', 'g'), _effort_command),
+    Output('~/payload_capacity', Float64, _terms('g', 'J'), capacity_output),
     Output(TORQUES, JointState, _terms('tau'), _torques),
 )
 
@@ -372,32 +377,38 @@ class Active:
     """What one sample builds: the planned terms and the outputs to fill and publish.
 
     Attributes:
-        plan: The TermPlan (the union of the outputs' needs).
+        plan: The TermPlan (the union of the outputs' and the feeds' needs).
         detection_plan: The plan of a sample that runs the estimate for contact detection
             alone (plan plus the estimate's terms).
         entries: ((topic, publish, message, fill, stamped, needs_efforts), ...), in table
             order.
-        wants_efforts: Whether any entry needs the measured efforts.
+        feeds: The served model's per-sample consumers that are not topics (each has
+            ``needs``, ``needs_efforts`` and ``add(terms, sample, qd)``; the payload
+            estimator), fed after the outputs with the samples that carry efforts.
+        wants_efforts: Whether any entry or feed needs the measured efforts.
         wants_estimate: Whether any entry reads the external-torque estimate.
         finite: (array, ones) pairs whose dot products check the result is finite.
         energy: Whether the energies are planned (and checked finite too).
         served: The ServedModel the messages belong to; topics: the active topics.
     """
 
-    __slots__ = ('plan', 'detection_plan', 'entries', 'wants_efforts', 'wants_estimate',
-                 'finite', 'energy', 'served', 'topics')
+    __slots__ = ('plan', 'detection_plan', 'entries', 'feeds', 'wants_efforts',
+                 'wants_estimate', 'finite', 'energy', 'served', 'topics')
 
     def __init__(self, served, outputs, publishers):
         needs = set()
         for output in outputs:
             needs |= output.needs
+        self.feeds = tuple(served.feeds)
+        for feed in self.feeds:
+            needs |= feed.needs
         self.plan = TermPlan(needs)
         self.detection_plan = TermPlan(needs | DETECTION_TERMS)
         self.served = served
         self.topics = tuple(o.topic for o in outputs)
         self.entries = tuple((o.topic, publishers[o.topic].publish) + served.messages[o.topic]
                              + (o.stamped, o.needs_efforts) for o in outputs)
-        self.wants_efforts = any(o.needs_efforts for o in outputs)
+        self.wants_efforts = any(o.needs_efforts for o in tuple(outputs) + self.feeds)
         self.wants_estimate = any(o.needs_estimate for o in outputs)
         terms, n = served.terms, served.model.n
         finite = [(terms.tau, np.ones(n))]

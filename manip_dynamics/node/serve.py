@@ -16,13 +16,14 @@
 
 :meth:`SampleServer.serve` gathers the model's joints from the message by name, takes
 qdd from the chosen source and h_e from the wrench latch, computes only the terms the
-subscribed outputs need (their :class:`~manip_dynamics.core.terms.TermPlan`) straight
-into the preallocated messages, checks the result is finite, runs the external-torque
-estimate and contact detection for a sample with efforts that needs them
-(:mod:`~manip_dynamics.node.external_estimate`), fills and publishes each output in table
-order (``~/torques`` last). A bad sample is rejected whole: counted by
-reason, a throttled warning, nothing published. The work of a sample costs no Python
-loop over joints and allocates no message.
+subscribed outputs and the feeds need (their :class:`~manip_dynamics.core.terms.TermPlan`)
+straight into the preallocated messages, checks the result is finite, records the load
+against the effort limits, runs the external-torque estimate and contact detection for a
+sample with efforts that needs them (:mod:`~manip_dynamics.node.external_estimate`), fills
+and publishes each output in table order (``~/torques`` last), then feeds the samples with
+efforts to the payload estimator. A bad sample is rejected whole: counted by reason, a
+throttled warning, nothing published. The work of a sample costs no Python loop over
+joints and allocates no message.
 """
 
 import math
@@ -122,6 +123,9 @@ class SampleServer:
                              f'({stats.rejected_total} so far): {err} '
                              f'({stats.rejected[reason]} rejected as {reason})')
             return False
+        over = served.limits.check(terms.tau)
+        if over >= 0:
+            self.log.warning('effort_limit', served.limits.over_text(over, terms.tau))
         tau_meas = self._efforts(msg.effort, idx, count) \
             if active.wants_efforts or estimating else None
         sample = self._sample
@@ -149,6 +153,9 @@ class SampleServer:
             if stamped:
                 message.header = header
             publish(message)
+        if tau_meas is not None:
+            for feed in active.feeds:
+                feed.add(terms, sample, qd)
         self.stats.accept(now, time.perf_counter() - start)
         # q and qd are this sample's own arrays (gathered by index), not the reused
         # message buffers, so a later rejected sample cannot alter them.
@@ -168,7 +175,7 @@ class SampleServer:
             return None  # no (or partial) efforts: nothing to estimate from
         tau_meas = np.frombuffer(effort)[idx]
         if not np.isfinite(tau_meas).all():
-            self.log.warning('effort', 'joint_states effort has NaN/Inf: no forward dynamics '
-                             'or external-torque estimate')
+            self.log.warning('effort', 'joint_states effort has NaN/Inf: no forward dynamics, '
+                             'external-torque or payload estimate from this sample')
             return None
         return tau_meas

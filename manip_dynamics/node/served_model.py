@@ -39,6 +39,8 @@ from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.node import outputs
 from manip_dynamics.node.external_estimate import ExternalEstimate
 from manip_dynamics.node.joint_index import NameIndex
+from manip_dynamics.node.payload_feature import EstimatorFeed
+from manip_dynamics.node.torque_limits import TorqueLimits
 
 #: The parameters that choose the model source, in priority order.
 SOURCE_PARAMETERS = ('robot_description', 'urdf_path', 'use_robot_description_topic',
@@ -137,6 +139,10 @@ class ServedModel:
         frame_ids: Cache of wrench frame names -> Pinocchio frame ids.
         terms: DynamicsTerms whose arrays are the output messages' buffers.
         messages: {topic: (message, fill)} (see :mod:`manip_dynamics.node.outputs`).
+        limits: The :class:`~manip_dynamics.node.torque_limits.TorqueLimits` of the URDF.
+        estimation: The payload estimator's
+            :class:`~manip_dynamics.node.payload_feature.EstimatorFeed`.
+        feeds: The per-sample consumers that are not topics (the estimation feed).
         params: The parameter snapshot in use; friction: its Friction.
         estimate: The external-torque estimate, contact detector and wrench estimate of
             this model (:class:`~manip_dynamics.node.external_estimate.ExternalEstimate`).
@@ -165,6 +171,9 @@ class ServedModel:
         self.friction = None
         self.terms = None
         self.estimate = ExternalEstimate(model)
+        self.limits = TorqueLimits(model, self.command_index)
+        self.estimation = EstimatorFeed(model)
+        self.feeds = (self.estimation,)
         self.messages = outputs.allocate(self)
 
     def parameter_values(self):
@@ -201,6 +210,7 @@ class ServedModel:
             if params.acceleration_source != self.params.acceleration_source:
                 self.differentiator.reset()
         self.estimate.configure(params)
+        self.estimation.configure(params, self.params)
         self.params = params
 
 

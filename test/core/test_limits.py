@@ -24,16 +24,15 @@ import math
 import xml.etree.ElementTree as ElementTree
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from checks import assert_allclose
+from checks import bisected_capacity
 from checks import PANDA_ARM
 from checks import planar_arm_urdf
 from checks import PLANAR_GRAVITY
-from checks import reference_model_from_urdf
 from checks import UR5_ARM
-from checks import welded_urdf
+from checks import welded_torques
 from manip_dynamics import DynamicsModel
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.limits import capacity_per_joint
@@ -110,30 +109,6 @@ def test_limit_ratio():
     assert_allclose(ratio, [0.5, 0.0, 2.0, 0.0], 0.0, 'ratio')
     with pytest.raises(DimensionError):
         limit_ratio([1.0, 2.0], [1.0])
-
-
-def welded_torques(urdf, joints, ee, mass, q):
-    """Gravity torques of the URDF with a point mass welded at ee, by Pinocchio alone."""
-    reference = reference_model_from_urdf(welded_urdf(urdf, ee, mass, (0, 0, 0), (0,) * 6),
-                                          joints)
-    return pin.computeGeneralizedGravity(reference, reference.createData(), q)
-
-
-def bisected_capacity(urdf, joints, ee, limits, q):
-    """The largest welded point mass whose gravity torques stay within the limits."""
-    def holds(mass):
-        return bool(np.all(np.abs(welded_torques(urdf, joints, ee, mass, q)) <= limits))
-
-    if not holds(0.0):
-        return 0.0
-    low, high = 0.0, 1.0
-    while holds(high):
-        low, high = high, 2.0 * high
-        assert high < 1e6, 'no limit reached'
-    for _ in range(60):
-        middle = 0.5 * (low + high)
-        low, high = (middle, high) if holds(middle) else (low, middle)
-    return low
 
 
 @pytest.mark.parametrize('name', sorted(ROBOTS))
