@@ -232,9 +232,11 @@ def matrix(msg, n):
 class Session:
     """A running node plus a probe subscribed to all of its outputs."""
 
-    def __init__(self, parameters, namespace=None, outputs=None, depth=100, params_file=None):
+    def __init__(self, parameters, namespace=None, outputs=None, depth=100, params_file=None,
+                 extra_args=()):
         self.ns = f'/{namespace}/dynamics_node' if namespace else NODE
-        self.node = NodeProcess(parameters, namespace=namespace, params_file=params_file)
+        self.node = NodeProcess(parameters, namespace=namespace, params_file=params_file,
+                                extra_args=extra_args)
         self.probe = Probe()
         qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
         for name, msg_type in OUTPUT_TOPICS:

@@ -142,14 +142,14 @@ def capacity_from_terms(g, J, g0, limits) -> np.ndarray:
     if a.size != g.size:
         raise DimensionError('Jacobian columns', a.size, g.size)
     limits = _as_limits(limits, g.size)
-    capacity = np.full(g.size, np.inf)
-    # Moving along a from g, joint i first meets +L_i if a_i > 0, -L_i if a_i < 0.
-    with np.errstate(divide='ignore', invalid='ignore'):
-        room = np.where(a > 0.0, limits - g, limits + g)
-        loaded = (np.abs(a) >= UNLOADED) & np.isfinite(limits)
-        capacity[loaded] = room[loaded] / np.abs(a[loaded])
+    # Moving along a from g, joint i first meets +L_i if a_i > 0, -L_i if a_i < 0; only
+    # loaded joints with a finite limit bound the mass (the others stay +inf).
+    abs_a = np.abs(a)
+    room = limits - np.where(a > 0.0, g, -g)
+    capacity = np.divide(room, abs_a, out=np.full(g.size, np.inf),
+                         where=(abs_a >= UNLOADED) & np.isfinite(limits))
     capacity[np.abs(g) > limits] = 0.0
-    return np.maximum(capacity, 0.0)
+    return np.maximum(capacity, 0.0, out=capacity)
 
 
 def payload_capacity(model, q, limits=None) -> float:
