@@ -54,7 +54,7 @@ class PayloadArm:
         tau_noise, qd_noise, q_noise: Standard deviations of the noise [N·m, rad/s, rad].
     """
 
-    def __init__(self, mass, com, inertia, seed=0, tau_noise=0.02, qd_noise=1e-3,
+    def __init__(self, mass, com, inertia, seed=0, tau_noise=0.1, qd_noise=2e-3,
                  q_noise=1e-5):
         urdf = urdf_from_file(urdf_path_from_robot_name('panda'))
         self.model = reference_model_from_urdf(

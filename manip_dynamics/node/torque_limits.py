@@ -100,7 +100,7 @@ class TorqueLimits:
         """Return the warning for a sample whose joint ``joint`` (index) is over its limit."""
         return (f'modelled torque over the URDF effort limit: {self.names[joint]} |tau| '
                 f'{abs(float(tau[joint])):.4g} > {self.limits[joint]:.4g} (ratio '
-                f'{self.ratio[joint]:.3f}; {self.over_samples} samples over a limit so far)')
+                f'{self.ratio[joint]:.3f}; samples over a limit so far: {self.over_samples})')
 
     def clamp(self, command):
         """Clamp a command (command_joints order) to the limits in place.

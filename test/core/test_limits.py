@@ -35,6 +35,7 @@ from checks import UR5_ARM
 from checks import welded_torques
 from manip_dynamics import DynamicsModel
 from manip_dynamics.core.errors import DimensionError
+from manip_dynamics.core.limits import capacity_from_terms
 from manip_dynamics.core.limits import capacity_per_joint
 from manip_dynamics.core.limits import effort_limits
 from manip_dynamics.core.limits import limit_ratio
@@ -42,6 +43,7 @@ from manip_dynamics.core.limits import payload_capacity
 from manip_dynamics.core.limits import torques_per_kilogram
 from manip_dynamics.core.robot_model import urdf_from_file
 from manip_dynamics.core.robot_model import urdf_path_from_robot_name
+from manip_dynamics.core.terms import TermPlan
 
 ROBOTS = {'panda': (PANDA_ARM, 'panda_hand'), 'ur5': (UR5_ARM, 'wrist_3_link')}
 
@@ -129,6 +131,25 @@ def test_capacity_matches_bisection_on_a_welded_point_mass(name):
         assert math.isclose(float(np.max(limit_ratio(torques, limits))), 1.0, rel_tol=1e-9)
         assert int(np.argmin(capacity_per_joint(model, q))) == \
             int(np.argmax(limit_ratio(torques, limits)))
+
+
+def test_capacity_from_planned_terms_matches_bisection():
+    """capacity_from_terms on g and J planned by compute_into (as the node does)."""
+    joints, ee = ROBOTS['panda']
+    urdf = urdf_from_file(urdf_path_from_robot_name('panda'))
+    model = DynamicsModel.from_urdf(urdf, joints=list(joints))
+    limits = effort_limits(model)
+    rng = np.random.default_rng(6)
+    plan = TermPlan(['tau', 'g', 'J'])
+    for _ in range(3):
+        q = rng.uniform(-1.5, 1.5, model.n)
+        terms = model.compute_into(model.compute(q), q, rng.uniform(-1, 1, model.n),
+                                   plan=plan)
+        capacity = capacity_from_terms(terms.g, terms.J, model.gravity, limits)
+        assert math.isclose(float(np.min(capacity)),
+                            bisected_capacity(urdf, joints, ee, limits, q), rel_tol=1e-9)
+    with pytest.raises(DimensionError):
+        capacity_from_terms(np.zeros(6), terms.J, model.gravity, limits)
 
 
 def test_capacity_counts_the_configured_payload_and_gravity():
