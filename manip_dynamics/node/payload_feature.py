@@ -219,12 +219,17 @@ class PayloadFeature:
         self._payload.publish(msg)
 
     def reset(self):
-        """Restart the payload estimator; return a phrase for the reset's response."""
+        """Restart the payload estimator (``~/reset_estimator``).
+
+        Returns:
+            A phrase for the service's answer, or None when there is nothing to reset (no
+            model yet): the callback form of issue #11's reset registry.
+        """
         served = self._server.served
         if served is None:
-            return 'payload estimator: no model yet'
+            return None
         forgotten = served.estimation.reset('on ~/reset_estimator')
-        return f'payload estimator restarted ({forgotten} samples with efforts forgotten)'
+        return f'restarted ({forgotten} samples with efforts forgotten)'
 
     def _on_estimate(self, request, response):
         try:

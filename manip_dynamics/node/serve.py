@@ -155,7 +155,12 @@ class SampleServer:
             publish(message)
         if tau_meas is not None:
             for feed in active.feeds:
-                feed.add(terms, sample, qd)
+                try:
+                    feed.add(terms, sample, qd)
+                except Exception as err:  # noqa: B902 - as for a fill: the sample is served
+                    self.log.warning(f'feed:{type(feed).__name__}',
+                                     f'{type(feed).__name__} skipped this sample: '
+                                     f'{type(err).__name__}: {err}')
         self.stats.accept(now, time.perf_counter() - start)
         # q and qd are this sample's own arrays (gathered by index), not the reused
         # message buffers, so a later rejected sample cannot alter them.

@@ -173,9 +173,11 @@ def test_reset_estimator_and_model_changes_restart_it():
     session = start('restarts')
     try:
         simulated = arm(seed=4)
-        stream(session, messages(simulated.tour(SIX_POSES, t0=10.0)))
+        sent = stream(session, messages(simulated.tour(SIX_POSES, t0=10.0)))
         reset = trigger(session, 'reset_estimator')
-        assert reset.success and 'payload estimator restarted' in reset.message, reset.message
+        assert reset.success, reset.message
+        assert f'payload estimator: restarted ({sent} samples with efforts forgotten)' in \
+            reset.message, reset.message  # every sample with efforts reached it
         response = trigger(session, 'estimate_payload')
         assert not response.success and 'on ~/reset_estimator' in response.message, \
             response.message
