@@ -272,6 +272,7 @@ class DynamicsNode(Node):
                                         f'current model: {error}')
                 continue
             served.estimate.observer.reset('model')
+            served.estimation.restarted = 'with the robot_description that arrived'
             self.server.use(served)
             if notes:
                 self.get_logger().warning(f'new robot_description: {"; ".join(notes)}; set '

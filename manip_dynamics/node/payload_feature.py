@@ -82,6 +82,7 @@ class EstimatorFeed:
         needs_efforts: Fed only with samples whose efforts cover every joint.
         estimator: The core PayloadEstimator.
         received: Samples with efforts fed since the last restart.
+        stamps: (first, last) stamp of those samples [s].
         restarted: When the estimator last restarted, as a phrase ('at start-up',
             'after the last estimate', ...).
     """
@@ -101,6 +102,7 @@ class EstimatorFeed:
         self._t_sum = 0.0
         self._velocity = True
         self.received = 0
+        self.stamps = (0.0, 0.0)
         self.restarted = 'at start-up'
 
     def add(self, terms, sample, qd):
@@ -134,6 +136,10 @@ class EstimatorFeed:
             elif self._velocity:
                 self._qd += qd
         self._count += 1
+        if not self.received:
+            self.stamps = (t, t)
+        else:
+            self.stamps = (self.stamps[0], t)
         self.received += 1
 
     def _flush(self):
@@ -248,7 +254,7 @@ class PayloadFeature:
         if served is None:
             return False, 'no model loaded yet (waiting for the robot_description topic)'
         feed = served.estimation
-        received, since = feed.received, feed.restarted
+        received, since, stamps = feed.received, feed.restarted, feed.stamps
         result = feed.estimate()
         feed.reset('after the last estimate')
         restart = 'The estimator restarted: the next estimate uses the samples from now on.'
@@ -260,6 +266,10 @@ class PayloadFeature:
             else:
                 what = (f'{received} joint_states with efforts were received since the '
                         f'estimator restarted {since}')
+                first, last = stamps
+                if received > 1 and last <= first:
+                    what += (f', but their header stamps do not advance ({last:.9g} s): '
+                             'the estimate judges stillness and poses over stamp time')
             return False, f'{result.message}. {what}. {restart}'
         payload = result.payload
         model = served.model

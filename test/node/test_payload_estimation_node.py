@@ -20,7 +20,7 @@ the arm moves with its exact dynamics. The node must recover the payload to with
 few percent of its mass and millimetres of its CoM, answer with ``ros2 param set``
 lines that, sent one request each as a user pasting them would, make the node carry
 it, and refuse (success false, saying what is missing) when the samples cannot
-determine it: too few, one orientation, all moving, no efforts.
+determine it: too few, one orientation, all moving, no efforts, stamps that stand still.
 """
 
 from geometry_msgs.msg import InertiaStamped
@@ -138,7 +138,7 @@ def test_estimate_adds_to_a_wrongly_configured_payload():
 
 
 def test_refusals_say_what_is_missing():
-    """Too few samples, one orientation, only motion, no efforts: success false, why."""
+    """Too few samples, one orientation, only motion, no efforts, no stamps: refused."""
     session = start('refusals')
     try:
         simulated = arm(seed=3)
@@ -163,6 +163,13 @@ def test_refusals_say_what_is_missing():
         response = trigger(session, 'estimate_payload')
         assert not response.success
         assert 'no joint_states with efforts' in response.message, response.message
+        unstamped = list(messages(simulated.tour(SIX_POSES[:3], t0=80.0)))
+        for msg in unstamped:
+            msg.header.stamp.sec, msg.header.stamp.nanosec = 0, 0
+        stream(session, unstamped)
+        response = trigger(session, 'estimate_payload')
+        assert not response.success
+        assert 'header stamps do not advance' in response.message, response.message
         assert not session.estimated, 'nothing published on a refusal'
     finally:
         assert session.close() == 0, session.node.output()

@@ -34,6 +34,7 @@ from rcl_interfaces.srv import ListParameters
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
+from std_msgs.msg import String
 import yaml
 
 from checks import PANDA_ARM
@@ -282,3 +283,19 @@ def test_param_dump_round_trip_restores_every_parameter():
         payload_message(second, 1.25, COM, INERTIA)
     finally:
         assert second.close() == 0, second.node.output()
+
+
+def test_payload_published_when_a_model_arrives_on_the_topic():
+    """No ~/payload before a model; a robot_description brings one, in its frame."""
+    session = start('arrives', {'use_robot_description_topic': True,
+                                'payload': {'mass': 0.8, 'com': [0.0, 0.0, 0.02]}})
+    try:
+        session.probe.spin_until(lambda: 'waiting for the robot_description' in
+                                 session.node.output(), 10.0, 'waiting log', session.node)
+        assert not session.payloads, 'a payload message before any model'
+        description = session.probe.publisher('/arrives/robot_description', String, LATCHED)
+        description.publish(String(data=URDF))
+        msg = payload_message(session, 0.8, [0.0, 0.0, 0.02], [0.0] * 6)
+        assert msg.header.frame_id == 'panda_hand'
+    finally:
+        assert session.close() == 0, session.node.output()
