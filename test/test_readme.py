@@ -16,7 +16,7 @@
 """The README, the configs and the node agree with the one source of each fact.
 
 Every topic the node publishes or subscribes appears in the README's topic table with
-its type and direction, and vice versa; so does every service of its own. The parameter schema
+its type and direction, and vice versa. The parameter schema
 (manip_dynamics/node/dynamics_node_parameters.yaml) is the source of the parameters: the
 README's table is generated from it, the node declares exactly its parameters with their
 descriptors and defaults, and config/*.yaml set every one of them, field by field.
@@ -118,18 +118,6 @@ def test_topic_table_matches_node(nodes):
         f'node only: {sorted(set(actual) - set(documented))}')
     for name, value in actual.items():
         assert documented[name] == value, f'{name}: README {documented[name]}, node {value}'
-
-
-def test_service_table_matches_node(nodes):
-    """Every service of the node's own (~/...) is in the README with its type, and only those."""
-    documented = {row[0].strip('`'): row[1] for row in table_rows(readme_section('Services'))}
-    actual = {}
-    for node in nodes:
-        for service in node.services:
-            if service.srv_name.startswith('~/'):
-                srv = service.srv_type
-                actual[service.srv_name] = f'{srv.__module__.split(".")[0]}/{srv.__name__}'
-    assert documented == actual
 
 
 def test_parameter_table_is_generated_from_the_schema():

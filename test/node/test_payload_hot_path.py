@@ -25,16 +25,16 @@
 from unittest import mock
 
 import numpy as np
-
-from manip_dynamics.core.limits import effort_limits
-from manip_dynamics.core.limits import payload_capacity
-from manip_dynamics.node.payload_feature import FEED_PERIOD
 from test_hot_path import BAXTER
 from test_hot_path import context  # noqa: F401 - the fixture
 from test_hot_path import count_lines
 from test_hot_path import Harness
 from test_hot_path import PANDA
 from test_hot_path import state
+
+from manip_dynamics.core.limits import effort_limits
+from manip_dynamics.core.limits import payload_capacity
+from manip_dynamics.node.payload_feature import FEED_PERIOD
 
 CAPACITY = '~/payload_capacity'
 
