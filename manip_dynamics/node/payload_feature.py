@@ -19,15 +19,16 @@
   sample that carries efforts for every joint. Its residual is the inverse-dynamics
   residual tau_meas - tau, tau = B qdd + C qd + F_v qd + F_s sign(qd) + g (+ J^T h of a
   known wrench) with the configured payload, which needs only tau (always computed:
-  ~/torques carries it). The estimator's
-  own judgement costs ~16 us per call, so the feed averages the samples of each
-  :data:`FEED_PERIOD` (a few in-place sums per sample) and hands the estimator one
+  ~/torques carries it). The estimator's own judgement costs ~11-16 us per call, so the
+  feed averages the samples of each :data:`FEED_PERIOD` (a few in-place sums per sample,
+  ~3.5 us at 1 kHz with the amortised call) and hands the estimator one
   average per period: at most 100 calls per second whatever the input rate, with the
   noise of every sample averaged in. It restarts when something the residual depends
   on changes (see :meth:`EstimatorFeed.configure`).
 * :class:`PayloadFeature` (the node's wiring): ``~/payload`` (the payload in use,
   latched), ``~/estimate_payload`` (std_srvs/Trigger) and ``~/estimated_payload``, and
-  :meth:`PayloadFeature.reset`, the estimator's reset for ``~/reset_estimator``.
+  :meth:`PayloadFeature.reset`, the estimator's reset, registered with ``~/reset_estimator``
+  (:mod:`~manip_dynamics.node.resets`).
 """
 
 import traceback
