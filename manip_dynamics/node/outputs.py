@@ -20,7 +20,8 @@ gets ``~/torques`` knows every other output of that sample is out). Each
 :class:`~manip_dynamics.core.terms.TermPlan` of a sample), whether it needs the measured
 efforts, which parameter enables it, and how to build its message for one model: the
 message is allocated once, its float64[] fields bound to numpy views that the core
-writes into (:func:`bind`), and its fill function completes it per sample.
+writes into, and its fill function completes it per sample
+(:mod:`manip_dynamics.node.messages` builds them).
 
 :class:`OutputSet` owns the publishers and decides, from subscriber counts re-read every
 :data:`REFRESH_S`, which outputs a sample builds: ``~/torques`` always, the others only
@@ -28,8 +29,8 @@ while someone listens. To add an output: one row in :data:`OUTPUTS` with its bui
 function, and one README table row.
 """
 
-from array import array
 import dataclasses
+from functools import partial
 import math
 from typing import Callable
 from typing import Optional
@@ -43,14 +44,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_msgs.msg import Float64
 from std_msgs.msg import Float64MultiArray
-from std_msgs.msg import MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory
-from trajectory_msgs.msg import JointTrajectoryPoint
 
-from manip_dynamics.core import estimation
-from manip_dynamics.core.checks import is_positive_definite
 from manip_dynamics.core.terms import DynamicsTerms
 from manip_dynamics.core.terms import TermPlan
+from manip_dynamics.node import messages
 from manip_dynamics.node.external_estimate import DETECTION_TERMS
 from manip_dynamics.node.external_estimate import ESTIMATE_TERMS
 from manip_dynamics.node.torque_limits import capacity_output
@@ -63,29 +61,6 @@ OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
 REFRESH_S = 0.25
 #: ... and on the first sample after a pause longer than this [s].
 IDLE_S = 0.02
-#: Why an output that solves with B is skipped for a sample.
-SINGULAR_B = ('{topic} not published: B(q) is not positive definite at this state (a joint '
-              'moves no mass here: give it armature or lock it)')
-#: Why an output whose result overflowed is skipped for a sample.
-NOT_FINITE = '{topic} not published: the result is not finite (inputs too large)'
-
-
-def matrix_layout(msg, n, m):
-    """Set a Float64MultiArray layout to n x m row-major (dims 'rows', 'cols')."""
-    msg.layout.dim = [MultiArrayDimension(label='rows', size=n, stride=n * m),
-                      MultiArrayDimension(label='cols', size=m, stride=m)]
-    msg.layout.data_offset = 0
-
-
-def bind(msg, field, size):
-    """Give a float64[] message field zeroed storage; return a writable numpy view of it.
-
-    Writing into the view fills the field in place: no array.array is built and the
-    field's setter (which copies) is not called per sample. The field must not be
-    reassigned afterwards, or the view would no longer be the message's.
-    """
-    setattr(msg, field, array('d', bytes(8 * size)))
-    return np.frombuffer(getattr(msg, field))
 
 
 class Sample:
@@ -167,199 +142,40 @@ class Output:
         return self.msg_type in (JointState, JointTrajectory)
 
 
-# -- building each output's message for one model -----------------------------------------
-
-def _joint_state(served, field):
-    msg = JointState(name=list(served.model.joint_names))
-    setattr(served.terms, field, bind(msg, 'effort', served.model.n))
-    return msg, None
-
-
-def _matrix(served, field):
-    n = served.model.n
-    msg = Float64MultiArray()
-    matrix_layout(msg, n, n)
-    setattr(served.terms, field, bind(msg, 'data', n * n).reshape(n, n))
-    return msg, None
-
-
-def _torques(served):
-    n = served.model.n
-    msg = JointState(name=list(served.model.joint_names))
-    terms = served.terms
-    terms.q = bind(msg, 'position', n)
-    terms.qd = bind(msg, 'velocity', n)
-    terms.tau = bind(msg, 'effort', n)
-    return msg, None
-
-
-def _energy(served):
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label='kinetic,potential', size=2, stride=2)]
-    data = bind(msg, 'data', 2)
-
-    def fill(terms, sample):
-        data[0] = terms.kinetic
-        data[1] = terms.potential
-        return True
-    return msg, fill
-
-
-def _effort_command(served):
-    m = len(served.command_joints)
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label='joints', size=m, stride=m)]
-    data = bind(msg, 'data', m)
-    index, identity = served.command_index, served.command_identity
-
-    def fill(terms, sample):
-        command = terms.tau - terms.g if served.params.command_excludes_gravity else terms.tau
-        data[:] = command if identity else command[index]
-        if served.params.command_clamp_to_limits:
-            served.limits.clamp(data)
-        return True
-    return msg, fill
-
-
-def _jacobian(served):
-    n = served.model.n
-    msg = Float64MultiArray()
-    matrix_layout(msg, 6, n)
-    data = bind(msg, 'data', 6 * n).reshape(6, n)
-
-    def fill(terms, sample):
-        np.copyto(data, terms.J)
-        return True
-    return msg, fill
-
-
-def _task_space_inertia(served):
-    model = served.model
-    msg = Float64MultiArray()
-    matrix_layout(msg, 6, 6)
-    data = bind(msg, 'data', 36).reshape(6, 6)
-
-    def fill(terms, sample):
-        if not is_positive_definite(terms.B):
-            return SINGULAR_B.format(topic='~/task_space_inertia')
-        Lambda = estimation.task_space_inertia(model, terms.q, B=terms.B, J=terms.J)
-        if Lambda is None:
-            return ('~/task_space_inertia not published: J has no full row rank here '
-                    f'({model.n} joints, or a singular configuration)')
-        if not np.isfinite(Lambda).all():
-            return NOT_FINITE.format(topic='~/task_space_inertia')
-        np.copyto(data, Lambda)
-        return True
-    return msg, fill
-
-
-def _forward_acceleration(served):
-    n = served.model.n
-    msg = JointTrajectory(joint_names=list(served.model.joint_names))
-    point = JointTrajectoryPoint()
-    positions = bind(point, 'positions', n)
-    velocities = bind(point, 'velocities', n)
-    accelerations = bind(point, 'accelerations', n)
-    msg.points = [point]
-    point = msg.points[0]  # the message keeps its own reference: bind through it
-    model = served.model
-
-    def fill(terms, sample):
-        if not is_positive_definite(terms.B):
-            return SINGULAR_B.format(topic='~/forward_acceleration')
-        h = terms.h_e if terms.external.any() else None
-        qdd = estimation.forward_dynamics(model, terms.q, terms.qd, sample.tau_meas, h, None,
-                                          served.friction)
-        if not np.isfinite(qdd).all():
-            return NOT_FINITE.format(topic='~/forward_acceleration')
-        positions[:] = terms.q
-        velocities[:] = terms.qd
-        accelerations[:] = qdd
-        return True
-    return msg, fill
-
-
-def _estimated_external_torques(served):
-    msg = JointState(name=list(served.model.joint_names))
-    effort = bind(msg, 'effort', served.model.n)
-
-    def fill(terms, sample):
-        tau_ext = sample.tau_ext
-        if tau_ext is None:
-            return False
-        if not np.isfinite(tau_ext).all():
-            return NOT_FINITE.format(topic='~/estimated_external_torques')
-        effort[:] = tau_ext
-        return True
-    return msg, fill
-
-
-def _estimated_wrench(served):
-    msg = WrenchStamped()
-    f, m = msg.wrench.force, msg.wrench.torque
-    model, estimate = served.model, served.estimate
-    ee = model.end_effector_frame
-
-    def fill(terms, sample):
-        result = sample.wrench
-        if result is None:
-            return False
-        if not result.ok:
-            return f'~/estimated_wrench not published: {result.reason}'
-        h = result.wrench
-        if estimate.in_end_effector_axes:
-            h = result.in_axes(model.frame_placement(terms.q, ee)[0])
-        if not np.isfinite(h).all():
-            return NOT_FINITE.format(topic='~/estimated_wrench')
-        msg.header.stamp = sample.header.stamp
-        msg.header.frame_id = estimate.wrench_frame
-        f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in h)
-        return True
-    return msg, fill
-
-
-def _contact(served):
-    msg = Bool()
-
-    def fill(terms, sample):
-        if sample.tau_ext is None:
-            return False
-        msg.data = sample.in_contact
-        return True
-    return msg, fill
-
-
 def _terms(*names):
     return frozenset(names)
 
 
 #: Every output, in publication order; ~/torques last.
 OUTPUTS = (
-    Output('~/jacobian', Float64MultiArray, _terms('J'), _jacobian,
+    Output('~/jacobian', Float64MultiArray, _terms('J'), messages.jacobian,
            enabled_by='publish_jacobian'),
-    Output('~/task_space_inertia', Float64MultiArray, _terms('B', 'J'), _task_space_inertia,
-           enabled_by='publish_task_space_inertia'),
-    Output('~/forward_acceleration', JointTrajectory, _terms('B'), _forward_acceleration,
-           needs_efforts=True),
+    Output('~/task_space_inertia', Float64MultiArray, _terms('B', 'J'),
+           messages.task_space_inertia, enabled_by='publish_task_space_inertia'),
+    Output('~/forward_acceleration', JointTrajectory, _terms('B'),
+           messages.forward_acceleration, needs_efforts=True),
     Output('~/estimated_external_torques', JointState, ESTIMATE_TERMS,
-           _estimated_external_torques, needs_efforts=True, needs_estimate=True),
-    Output('~/estimated_wrench', WrenchStamped, ESTIMATE_TERMS | {'J'}, _estimated_wrench,
-           needs_efforts=True, needs_estimate=True),
-    Output('~/contact', Bool, ESTIMATE_TERMS, _contact, needs_efforts=True,
+           messages.estimated_external_torques, needs_efforts=True, needs_estimate=True),
+    Output('~/estimated_wrench', WrenchStamped, ESTIMATE_TERMS | {'J'},
+           messages.estimated_wrench, needs_efforts=True, needs_estimate=True),
+    Output('~/contact', Bool, ESTIMATE_TERMS, messages.contact, needs_efforts=True,
            needs_estimate=True),
-    Output('~/inertia_matrix', Float64MultiArray, _terms('B'), lambda s: _matrix(s, 'B')),
-    Output('~/coriolis_matrix', Float64MultiArray, _terms('C'), lambda s: _matrix(s, 'C')),
-    Output('~/gravity_torques', JointState, _terms('g'), lambda s: _joint_state(s, 'g')),
+    Output('~/inertia_matrix', Float64MultiArray, _terms('B'),
+           partial(messages.matrix_term, field='B')),
+    Output('~/coriolis_matrix', Float64MultiArray, _terms('C'),
+           partial(messages.matrix_term, field='C')),
+    Output('~/gravity_torques', JointState, _terms('g'),
+           partial(messages.joint_state_term, field='g')),
     Output('~/coriolis_torques', JointState, _terms('coriolis'),
-           lambda s: _joint_state(s, 'coriolis')),
+           partial(messages.joint_state_term, field='coriolis')),
     Output('~/friction_torques', JointState, _terms('friction'),
-           lambda s: _joint_state(s, 'friction')),
+           partial(messages.joint_state_term, field='friction')),
     Output('~/external_torques', JointState, _terms('external'),
-           lambda s: _joint_state(s, 'external')),
-    Output('~/energy', Float64MultiArray, _terms('kinetic', 'potential'), _energy),
-    Output('~/effort_command', Float64MultiArray, _terms('tau', 'g'), _effort_command),
+           partial(messages.joint_state_term, field='external')),
+    Output('~/energy', Float64MultiArray, _terms('kinetic', 'potential'), messages.energy),
+    Output('~/effort_command', Float64MultiArray, _terms('tau', 'g'), messages.effort_command),
     Output('~/payload_capacity', Float64, _terms('g', 'J'), capacity_output),
-    Output(TORQUES, JointState, _terms('tau'), _torques),
+    Output(TORQUES, JointState, _terms('tau'), messages.torques),
 )
 
 

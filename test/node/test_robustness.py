@@ -563,12 +563,38 @@ def test_18_a_description_beyond_the_size_limit_is_refused(context):
         node.close()
 
 
+def catches(pid, sig):
+    """Say whether process ``pid`` has a handler for ``sig`` (/proc/<pid>/status SigCgt)."""
+    try:
+        with open(f'/proc/{pid}/status', encoding='ascii') as stream:
+            for line in stream:
+                if line.startswith('SigCgt:'):
+                    return bool(int(line.split()[1], 16) >> (sig - 1) & 1)
+    except OSError:
+        pass
+    return False
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
-@pytest.mark.parametrize('after', [0.05, 0.2, 0.4, 0.8])
-def test_19_a_signal_at_any_moment_of_the_start_is_a_clean_stop(sig, after):
-    """SIGINT/SIGTERM while importing or starting: exit 0, no traceback, no hang."""
+@pytest.mark.parametrize('since, after', [('python', 0.1), ('python', 0.2), ('python', 0.3),
+                                          ('python', 0.4), ('handler', 0.0),
+                                          ('handler', 0.3), ('handler', 0.8)])
+def test_19_a_signal_at_any_moment_of_the_start_is_a_clean_stop(sig, since, after):
+    """SIGINT/SIGTERM while importing or starting: exit 0, no traceback, no hang.
+
+    ``after`` counts from the moment the interpreter is up ('python': it catches SIGINT,
+    as Python does from its start; the imports of rclpy and Pinocchio then take about
+    0.4 s) or from the moment the process catches SIGTERM ('handler'). Before the
+    interpreter is up no Python code can handle a signal at all.
+    """
     proc = subprocess.Popen(node_command() + ['--ros-args', '-r', '__ns:=/early'],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    watched = signal.SIGINT if since == 'python' else signal.SIGTERM
+    deadline = time.monotonic() + 20.0
+    while not catches(proc.pid, watched) and proc.poll() is None and \
+            time.monotonic() < deadline:
+        time.sleep(0.001)
+    assert catches(proc.pid, watched), f'the process never caught {watched!r}'
     deadline = time.monotonic() + after
     while time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.005)
