@@ -49,14 +49,14 @@ import subprocess
 import sys
 import tempfile
 
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 import numpy as np
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.friction import Friction
 from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.tools import push
+from manip_dynamics.tools.figures import finish_grid
+from manip_dynamics.tools.figures import joint_grid
 from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
 from manip_dynamics.tools.trajectory import SinusoidTrajectory
 from manip_dynamics.tools.trajectory import wrench_is_on
@@ -173,11 +173,7 @@ def make_figure(data, title=None):
     names = data['joint_names']
     n = len(names)
     t = data['t']
-    columns = 2 if n > 3 else 1
-    rows = -(-(n + 1) // columns)
-    fig = Figure(figsize=(7.0 * columns, 2.4 * rows + 0.8), dpi=100, layout='constrained')
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, columns, sharex=True, squeeze=False).reshape(-1)
+    fig, axes, columns = joint_grid(n, 2.4, 0.8)
     for i, name in enumerate(names):
         ax = axes[i]
         for key, label, colour in TERMS:
@@ -197,11 +193,7 @@ def make_figure(data, title=None):
     kinetic.set_ylabel('T [J]', color='tab:cyan')
     energy.legend(handles=energy.get_lines() + kinetic.get_lines(), loc='upper right',
                   fontsize=8)
-    for ax in axes[n + 1:]:
-        ax.set_visible(False)
-    for ax in axes[max(0, n + 1 - columns):n + 1]:
-        ax.set_xlabel('t [s]')
-        ax.xaxis.set_tick_params(labelbottom=True)
+    finish_grid(axes, n, columns)
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc='outside lower center', ncols=len(labels), fontsize=9)
     fig.suptitle(title or f'tau = B qdd + C qd + g + friction + J^T h_e: '

@@ -32,13 +32,13 @@ detector on the observer's estimate. The truth is J(q)^T h_e of the plant.
 import math
 import os
 
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 import numpy as np
 
 from manip_dynamics.core.contact import ContactDetector
 from manip_dynamics.core.estimation import external_torques
 from manip_dynamics.core.observer import MomentumObserver
+from manip_dynamics.tools.figures import finish_grid
+from manip_dynamics.tools.figures import joint_grid
 from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
 from manip_dynamics.tools.trajectory import SinusoidTrajectory
 
@@ -180,11 +180,7 @@ def make_figure(data):
     names = data['joint_names']
     n = len(names)
     t = data['t']
-    columns = 2 if n > 3 else 1
-    rows = -(-(n + 1) // columns)
-    fig = Figure(figsize=(7.0 * columns, 2.3 * rows + 1.0), dpi=100, layout='constrained')
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, columns, sharex=True, squeeze=False).reshape(-1)
+    fig, axes, columns = joint_grid(n, 2.3, 1.0)
     contact = _spans(t, data['contact'])
     for i, name in enumerate(names):
         ax = axes[i]
@@ -208,11 +204,7 @@ def make_figure(data):
     flags.set_title('push and contact flag', fontsize=10)
     flags.legend(loc='upper right', fontsize=8)
     flags.grid(True, linewidth=0.3)
-    for ax in axes[n + 1:]:
-        ax.set_visible(False)
-    for ax in axes[max(0, n + 1 - columns):n + 1]:
-        ax.set_xlabel('t [s]')
-        ax.xaxis.set_tick_params(labelbottom=True)
+    finish_grid(axes, n, columns)
     handles, labels = axes[0].get_legend_handles_labels()
     handles.append(axes[0].axhline(math.nan, color='tab:red', linewidth=0.6, linestyle=':'))
     labels.append('contact threshold (red band: in contact)')
