@@ -64,14 +64,14 @@ def bind(msg, field, size):
 
 
 def joint_state_term(served, field):
-    """A JointState whose effort is the term ``field`` of the served terms."""
+    """Build a JointState whose effort is the term ``field`` of the served terms."""
     msg = JointState(name=list(served.model.joint_names))
     setattr(served.terms, field, bind(msg, 'effort', served.model.n))
     return msg, None
 
 
 def matrix_term(served, field):
-    """An n x n Float64MultiArray whose data is the matrix term ``field``."""
+    """Build an n x n Float64MultiArray whose data is the matrix term ``field``."""
     n = served.model.n
     msg = Float64MultiArray()
     matrix_layout(msg, n, n)
@@ -80,7 +80,7 @@ def matrix_term(served, field):
 
 
 def torques(served):
-    """~/torques: q, qd and tau of the sample (the core writes all three)."""
+    """Build ~/torques: q, qd and tau of the sample (the core writes all three)."""
     n = served.model.n
     msg = JointState(name=list(served.model.joint_names))
     terms = served.terms
@@ -91,7 +91,7 @@ def torques(served):
 
 
 def energy(served):
-    """~/energy: [T, U]."""
+    """Build ~/energy: [T, U]."""
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label='kinetic,potential', size=2, stride=2)]
     data = bind(msg, 'data', 2)
@@ -104,7 +104,7 @@ def energy(served):
 
 
 def effort_command(served):
-    """~/effort_command: tau (or tau - g) in command_joints order, clamped if asked."""
+    """Build ~/effort_command: tau (or tau - g) in command_joints order, clamped if asked."""
     m = len(served.command_joints)
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label='joints', size=m, stride=m)]
@@ -121,7 +121,7 @@ def effort_command(served):
 
 
 def jacobian(served):
-    """~/jacobian: J, 6 x n in base axes."""
+    """Build ~/jacobian: J, 6 x n in base axes."""
     n = served.model.n
     msg = Float64MultiArray()
     matrix_layout(msg, 6, n)
@@ -134,7 +134,7 @@ def jacobian(served):
 
 
 def task_space_inertia(served):
-    """~/task_space_inertia: Lambda = (J B^-1 J^T)^-1 where it exists."""
+    """Build ~/task_space_inertia: Lambda = (J B^-1 J^T)^-1 where it exists."""
     model = served.model
     msg = Float64MultiArray()
     matrix_layout(msg, 6, 6)
@@ -155,7 +155,7 @@ def task_space_inertia(served):
 
 
 def forward_acceleration(served):
-    """~/forward_acceleration: qdd from the measured efforts, by ABA."""
+    """Build ~/forward_acceleration: qdd from the measured efforts, by ABA."""
     n = served.model.n
     msg = JointTrajectory(joint_names=list(served.model.joint_names))
     point = JointTrajectoryPoint()
@@ -182,7 +182,7 @@ def forward_acceleration(served):
 
 
 def estimated_external_torques(served):
-    """~/estimated_external_torques: the sample's tau_ext."""
+    """Build ~/estimated_external_torques: the sample's tau_ext."""
     msg = JointState(name=list(served.model.joint_names))
     effort = bind(msg, 'effort', served.model.n)
 
@@ -198,7 +198,7 @@ def estimated_external_torques(served):
 
 
 def estimated_wrench(served):
-    """~/estimated_wrench: the wrench estimate, in the chosen frame."""
+    """Build ~/estimated_wrench: the wrench estimate, in the chosen frame."""
     msg = WrenchStamped()
     f, m = msg.wrench.force, msg.wrench.torque
     model, estimate = served.model, served.estimate
@@ -223,7 +223,7 @@ def estimated_wrench(served):
 
 
 def contact(served):
-    """~/contact: the contact flag of the sample."""
+    """Build ~/contact: the contact flag of the sample."""
     msg = Bool()
 
     def fill(terms, sample):
