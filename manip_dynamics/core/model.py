@@ -38,7 +38,7 @@ from manip_dynamics.core import robot_model
 from manip_dynamics.core import terms as terms_module
 from manip_dynamics.core.coordinates import JointCoordinates
 from manip_dynamics.core.coordinates import position_limits
-from manip_dynamics.core.errors import UnknownFrameError
+from manip_dynamics.core.frames import FrameIndex
 from manip_dynamics.core.friction import as_coefficients
 from manip_dynamics.core.payload import PayloadMount
 from manip_dynamics.core.terms import DynamicsTerms
@@ -83,13 +83,10 @@ class DynamicsModel:
         self.source = source
         self.urdf = urdf
         self._base_frame = robot.base_frame
-        self._frames = {f.name: i for i, f in enumerate(self._model.frames)}
+        self.frames = FrameIndex(self._model, robot.base_frame)
         self._ee_frame = robot.end_effector_frame_id
         self._ee_name = robot.end_effector_frame
         self._locked = types.MappingProxyType(dict(robot.locked_joint_positions))
-        self._base_aligned = frozenset(
-            i for i, f in enumerate(self._model.frames)
-            if f.parentJoint == 0 and np.allclose(f.placement.rotation, np.eye(3)))
         self.coordinates = JointCoordinates(self._model, joints)
         self.gravity = gravity
         self._mount = PayloadMount(self._model, self._ee_frame)
@@ -156,12 +153,12 @@ class DynamicsModel:
     @property
     def base_aligned_frames(self) -> frozenset:
         """Ids of the frames fixed to the base with the base's orientation."""
-        return self._base_aligned
+        return self.frames.base_aligned
 
     @property
     def frame_names(self) -> tuple:
         """Every frame name of the model (links, joints, fixed frames)."""
-        return tuple(self._frames)
+        return self.frames.names
 
     @property
     def pinocchio_model(self) -> pin.Model:
@@ -201,21 +198,11 @@ class DynamicsModel:
 
     def frame_id(self, name, what='frame') -> int:
         """Return the Pinocchio id of a frame name; raise UnknownFrameError if absent."""
-        return self._resolve_frame(name, what)
+        return self.frames.id(name, what)
 
     def wrench_frame_id(self, frame=None) -> int:
         """Return the id of the frame a wrench's axes are given in (None: the base)."""
-        if frame is None:
-            return self._frames[self._base_frame]
-        return self._resolve_frame(frame, 'wrench frame')
-
-    def _resolve_frame(self, name, what):
-        if isinstance(name, (int, np.integer)) and 0 <= name < len(self._model.frames):
-            return int(name)
-        fid = self._frames.get(name)
-        if fid is None:
-            raise UnknownFrameError(name, self._frames, what)
-        return fid
+        return self.frames.wrench_frame(frame)
 
     def configuration(self, q) -> np.ndarray:
         """Return Pinocchio's configuration vector (size nq) for joint positions q."""
@@ -292,7 +279,7 @@ class DynamicsModel:
             q: Joint positions.
             frame: Frame name or id (default: the end-effector frame).
         """
-        fid = self._ee_frame if frame is None else self._resolve_frame(frame, 'frame')
+        fid = self._ee_frame if frame is None else self.frames.id(frame)
         coords = self.coordinates
         qp = coords.config(coords.vector(q, 'q'))
         J = pin.computeFrameJacobian(self._model, self._data, qp, fid, LWA)
@@ -300,7 +287,7 @@ class DynamicsModel:
 
     def frame_placement(self, q, frame):
         """Return (R, p): orientation and origin of a frame in the base frame at q."""
-        fid = self._resolve_frame(frame, 'frame')
+        fid = self.frames.id(frame)
         coords = self.coordinates
         qp = coords.config(coords.vector(q, 'q'))
         pin.framesForwardKinematics(self._model, self._data, qp)
