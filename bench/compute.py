@@ -16,29 +16,33 @@
 """Per-sample compute: dynamics_node's whole per-message work against bare Pinocchio.
 
 The node is built in-process on a private rclpy Context and its joint_states
-callback is called directly, so DDS is excluded. Three publish modes:
+callback is called directly, so DDS is excluded. What is measured is the
+:class:`~bench.cases.Case` list of :data:`bench.cases.GROUPS` (a node
+configuration and the bare baseline it is compared with); the cases of one
+group and their baselines are timed in interleaved blocks in the same loop, so
+they see the same machine. Three publish modes:
 
 ``stub``
-    ``Publisher.publish`` is a no-op and every output counts as subscribed:
-    JointState in -> every output message built, nothing serialized. This
-    is the figure compared with the bare Pinocchio calls.
+    ``Publisher.publish`` is a no-op and each output has the subscriber count
+    its case says (1 for a subscribed output, 0 otherwise): JointState in ->
+    the subscribed outputs built, nothing serialized. The figure of the targets.
 ``rcl_all``
-    Real ``rcl_publish`` of every output (serialization + a DDS write to no
-    reader), every output counted as subscribed.
+    Real ``rcl_publish`` (serialization + a DDS write to no reader), every
+    output counted as subscribed.
 ``rcl``
     Real publishers that nobody subscribes to, as deployed: the node decides
-    itself what to publish (``~/torques`` always).
+    itself what to build (``~/torques`` only).
 
-The bare baseline is the Pinocchio calls that give the same terms (B, C, g,
-U; plus the Jacobian when a wrench is applied) on the same reduced model and
-states, timed in interleaved blocks with the node so both see the same
-machine load.
+The bare baselines (:data:`bench.cases.BARE`) are the Pinocchio calls that give
+the same terms on the same reduced model and states: ``terms`` (B, C, g, U; plus
+the Jacobian with a wrench) for the every-output figure, ``tau`` (one ``rnea``
+plus the friction arithmetic in numpy) for ``~/torques`` alone: the floor of
+what a sample can cost in Python.
 
 Run: ``python -m bench.compute [--quick] [--json FILE]``.
 """
 
 import argparse
-import contextlib
 import cProfile
 import gc
 import io
@@ -47,154 +51,59 @@ import pstats
 import sys
 import time
 
+from bench.cases import BARE
+from bench.cases import GROUPS
+from bench.cases import make_node
+from bench.cases import pair
+from bench.cases import states
 from bench.common import isolate
 from bench.common import machine
 from bench.common import MODELS
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import WrenchStamped
 import numpy as np
-import pinocchio as pin
 import rclpy
-from rclpy.parameter import Parameter
-import rclpy.publisher
-from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
-from trajectory_msgs.msg import JointTrajectoryPoint
 
 import manip_dynamics
-from manip_dynamics.core.model import DynamicsModel
-from manip_dynamics.node.dynamics_node import DynamicsNode
+from manip_dynamics.node.outputs import OUTPUTS
 
-STATES = 64
-
-
-@contextlib.contextmanager
-def publish_mode(mode):
-    """Patch rclpy's Publisher for ``mode`` (see the module docstring) while active."""
-    cls = rclpy.publisher.Publisher
-    saved = cls.publish, cls.get_subscription_count
-    if mode == 'stub':
-        cls.publish = lambda self, msg: None
-    if mode in ('stub', 'rcl_all'):
-        cls.get_subscription_count = lambda self: 1
-    try:
-        yield
-    finally:
-        cls.publish, cls.get_subscription_count = saved
+#: Whether each output needs the measured efforts.
+NEEDS_EFFORTS = {output.topic: output.needs_efforts for output in OUTPUTS}
+#: Stripped from file names in profiles.
+REPO_PREFIX = manip_dynamics.__file__.rsplit('manip_dynamics/', 1)[0]
 
 
-def make_node(context, robot, joints, wrench=False, extras=False):
-    """Build a dynamics_node for ``robot`` with friction on (and a wrench and qdd).
-
-    With ``extras`` False the outputs beyond the seed's equation (~/jacobian,
-    ~/task_space_inertia) are switched off, and :func:`states` sends no efforts, so
-    the forward dynamics and external-torque estimates are not computed either:
-    the figure is the seed's terms, the same work as the bare Pinocchio calls.
-    """
-    n = DynamicsModel.from_robot_name(robot, joints=joints).n
-    params = [Parameter('robot_model', value=robot),
-              Parameter('friction.viscous', value=[0.3] * n),
-              Parameter('friction.coulomb', value=[0.5] * n),
-              Parameter('publish_jacobian', value=extras),
-              Parameter('publish_task_space_inertia', value=extras)]
-    if joints:
-        params.append(Parameter('joints', value=list(joints)))
-    if wrench:
-        params += [Parameter('acceleration_source', value='topic'),
-                   Parameter('wrench_timeout', value=0.0)]
-    node = DynamicsNode(context=context, parameter_overrides=params,
-                        namespace=f'/bench_compute_{time.monotonic_ns()}')
-    model = node._served.model
-    if wrench:
-        h = WrenchStamped()
-        h.header.frame_id = model.end_effector_frame
-        h.wrench.force.x, h.wrench.force.y, h.wrench.force.z = 3.0, -2.0, 10.0
-        h.wrench.torque.x, h.wrench.torque.y, h.wrench.torque.z = 0.4, -0.3, 0.2
-        node._on_wrench(h)
-        ref = JointTrajectory(joint_names=list(model.joint_names), points=[
-            JointTrajectoryPoint(accelerations=list(np.linspace(-1.0, 1.0, n)))])
-        node._on_reference(ref)
-    return node
-
-
-def states(model, count=STATES, seed=0, effort=False):
-    """Return ``count`` JointState messages and their (q, v); efforts only if asked."""
-    rng = np.random.default_rng(seed)
-    lower, upper = model.position_limits
-    lower = np.where(np.isfinite(lower), lower, -np.pi)
-    upper = np.where(np.isfinite(upper), upper, np.pi)
-    msgs, pin_states = [], []
-    for k in range(count):
-        q = rng.uniform(lower, upper)
-        qd = rng.uniform(-1.0, 1.0, model.n)
-        msg = JointState()
-        msg.header.stamp = Time(sec=k, nanosec=1000 * k)
-        msg.name = list(model.joint_names)
-        msg.position = q.tolist()
-        msg.velocity = qd.tolist()
-        if effort:
-            msg.effort = rng.uniform(-5.0, 5.0, model.n).tolist()
-        msgs.append(msg)
-        pin_states.append((model.configuration(q), np.asarray(qd)[_perm(model)].copy()))
-    return msgs, pin_states
-
-
-def _perm(model):
-    perm = np.empty(model.n, dtype=np.intp)
-    perm[model._perm] = np.arange(model.n)
-    return perm
-
-
-def bare_calls(model, wrench):
-    """Return f(q, v) running the bare Pinocchio calls for the node's terms."""
-    pm = model.pinocchio_model
-    data = pm.createData()
-    ee = model.frame_id(model.end_effector_frame)
-    crba = pin.crba
-    coriolis = pin.computeCoriolisMatrix
-    gravity = pin.computeGeneralizedGravity
-    potential = pin.computePotentialEnergy
-    jacobians = pin.computeJointJacobians
-    frame_jacobian = pin.getFrameJacobian
-    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-    def terms(q, v):
-        crba(pm, data, q)
-        coriolis(pm, data, q, v)
-        gravity(pm, data, q)
-        potential(pm, data, q)
-
-    def terms_with_jacobian(q, v):
-        terms(q, v)
-        jacobians(pm, data, q)
-        frame_jacobian(pm, data, ee, lwa)
-    return terms_with_jacobian if wrench else terms
-
-
-def time_interleaved(node_call, msgs, bare, pin_states, samples, block=500):
-    """Time node_call(msg) and bare(q, v) per sample [us], in alternating blocks."""
+def time_interleaved(calls, samples, block=500):
+    """Time each f(*args) of ``calls`` ((f, [args, ...]), ...) [us], in alternating blocks."""
     clock = time.perf_counter_ns
-    node_t = np.empty(samples)
-    bare_t = np.empty(samples)
-    count = len(msgs)
-    for _ in range(2 * block):  # warm-up: caches, lazily built indices
-        node_call(msgs[_ % count])
-        bare(*pin_states[_ % count])
+    times = [np.empty(samples) for _ in calls]
+    for f, args in calls:  # warm-up: caches, lazily built indices
+        for i in range(2 * block):
+            f(*args[i % len(args)])
     done = 0
     while done < samples:
         stop = min(samples, done + block)
-        for i in range(done, stop):
-            msg = msgs[i % count]
-            t0 = clock()
-            node_call(msg)
-            node_t[i] = clock() - t0
-        for i in range(done, stop):
-            q, v = pin_states[i % count]
-            t0 = clock()
-            bare(q, v)
-            bare_t[i] = clock() - t0
+        for (f, args), t in zip(calls, times):
+            count = len(args)
+            for i in range(done, stop):
+                a = args[i % count]
+                t0 = clock()
+                f(*a)
+                t[i] = clock() - t0
         done = stop
-    return node_t / 1e3, bare_t / 1e3
+    return [t / 1e3 for t in times]
+
+
+def time_paced(calls, samples, gap=0.001):
+    """Like time_interleaved, one call at a time, each after ``gap`` seconds of idle."""
+    clock = time.perf_counter_ns
+    times = [np.empty(samples) for _ in calls]
+    for i in range(samples):
+        for (f, args), t in zip(calls, times):
+            a = args[i % len(args)]
+            time.sleep(gap)
+            t0 = clock()
+            f(*a)
+            t[i] = clock() - t0
+    return [t / 1e3 for t in times]
 
 
 def trace_counts(call):
@@ -221,6 +130,18 @@ def trace_counts(call):
     return counts
 
 
+def built_topics(node, msg):
+    """Run one sample of ``node``; return the outputs it builds.
+
+    Outputs that need efforts count only when the message carries them.
+    """
+    node._on_joint_state(msg)
+    served = node.server.served
+    efforts = len(msg.effort) == len(msg.name)
+    return [topic for topic in node.outputs.active(served, time.monotonic()).topics
+            if efforts or not NEEDS_EFFORTS[topic]]
+
+
 def summarize(node_t, bare_t):
     """Return median/p99 of both and their ratios."""
     out = {}
@@ -231,86 +152,63 @@ def summarize(node_t, bare_t):
     return out
 
 
-def measure(context, label, robot, joints, mode, samples, wrench=False, extras=False):
-    """Measure one model in one publish mode; return the summary."""
-    with publish_mode(mode):
-        node = make_node(context, robot, joints, wrench, extras)
-        try:
-            model = node._served.model
-            msgs, pin_states = states(model, effort=extras)
-            node_t, bare_t = time_interleaved(node._on_joint_state, msgs,
-                                              bare_calls(model, wrench), pin_states, samples)
-            result = summarize(node_t, bare_t)
-            result['trace'] = trace_counts(lambda: node._on_joint_state(msgs[0]))
-            stats = getattr(node, '_stats', None)
-            rejected = stats.rejected_total if stats else getattr(node, '_rejected', 0)
-            result.update(label=label, n=model.n, mode=mode, samples=samples,
-                          rejected=rejected)
-            return result
-        finally:
+def measure_group(context, cases, mode, samples, paced=False):
+    """Time the cases of one group and their baselines interleaved; return one row each."""
+    nodes, calls, info = [], [], []
+    try:
+        for case in cases:
+            node = make_node(context, case, mode)
+            nodes.append(node)
+            model = node.server.served.model
+            msgs, pin_states = states(model, effort=case.efforts)
+            outputs = built_topics(node, msgs[0])
+            calls += [(node._on_joint_state, [(m,) for m in msgs]),
+                      (BARE[case.bare][0](model, case.wrench), pin_states)]
+            info.append((node, model, msgs, outputs))
+        timed = (time_paced if paced else time_interleaved)(calls, samples)
+        rows = []
+        for k, (case, (node, model, msgs, outputs)) in enumerate(zip(cases, info)):
+            row = summarize(timed[2 * k], timed[2 * k + 1])
+            if not paced:
+                node.outputs.refresh()
+                node._on_joint_state(msgs[1])  # the refresh re-reads counts: not traced
+                row['trace'] = trace_counts(lambda: node._on_joint_state(msgs[0]))
+            row.update(label=case.label, model=case.model, n=model.n, samples=samples,
+                       mode=f'{mode}, 1 ms idle' if paced else mode, bare_kind=case.bare,
+                       subscribed=case.subscribed_label, outputs=outputs,
+                       rejected=node.stats.rejected_total)
+            rows.append(row)
+        return rows
+    finally:
+        for node in nodes:
             node.destroy_node()
 
 
-def measure_paced(context, label, robot, joints, samples, gap=0.001):
-    """Like measure (stub mode) but idle ``gap`` seconds before each timed call.
-
-    At 1 kHz the CPU idles between two samples, and whatever ran meanwhile has
-    evicted the caches: this is closer to what one sample costs in the running
-    node than the back-to-back loop of :func:`measure`.
-    """
-    clock = time.perf_counter_ns
-    with publish_mode('stub'):
-        node = make_node(context, robot, joints)
-        try:
-            model = node._served.model
-            msgs, pin_states = states(model)
-            bare = bare_calls(model, False)
-            count = len(msgs)
-            node_t = np.empty(samples)
-            bare_t = np.empty(samples)
-            for i in range(samples):
-                time.sleep(gap)
-                t0 = clock()
-                node._on_joint_state(msgs[i % count])
-                node_t[i] = clock() - t0
-                time.sleep(gap)
-                q, v = pin_states[i % count]
-                t0 = clock()
-                bare(q, v)
-                bare_t[i] = clock() - t0
-            result = summarize(node_t / 1e3, bare_t / 1e3)
-            result.update(label=label, n=model.n, mode=f'stub, {1e3 * gap:.0f} ms idle',
-                          samples=samples)
-            return result
-        finally:
-            node.destroy_node()
-
-
-def profile(context, robot='panda', samples=20000):
-    """Profile the node's callback (stub mode) and return the top functions per sample."""
-    with publish_mode('stub'):
-        node = make_node(context, robot, None)
-        try:
-            msgs, _ = states(node._served.model)
-            for i in range(1000):
-                node._on_joint_state(msgs[i % len(msgs)])
-            prof = cProfile.Profile()
-            prof.enable()
-            for i in range(samples):
-                node._on_joint_state(msgs[i % len(msgs)])
-            prof.disable()
-        finally:
-            node.destroy_node()
+def profile(context, case, samples=20000):
+    """Profile the callback of ``case`` (stub mode); return the top functions per sample."""
+    node = make_node(context, case)
+    try:
+        msgs, _ = states(node.server.served.model, effort=case.efforts)
+        for i in range(1000):
+            node._on_joint_state(msgs[i % len(msgs)])
+        prof = cProfile.Profile()
+        prof.enable()
+        for i in range(samples):
+            node._on_joint_state(msgs[i % len(msgs)])
+        prof.disable()
+    finally:
+        node.destroy_node()
     stats = pstats.Stats(prof, stream=io.StringIO())
     rows = []
     for (path, line, func), (cc, nc, tt, ct, _) in stats.stats.items():
-        where = path.split('site-packages/')[-1].split('/work/main/')[-1]
+        where = path.split('site-packages/')[-1].split(REPO_PREFIX)[-1]
         rows.append({'function': f'{where}:{line}({func})' if line else func,
                      'calls': nc / samples, 'tottime_us': 1e6 * tt / samples,
                      'cumtime_us': 1e6 * ct / samples})
     rows.sort(key=lambda r: -r['tottime_us'])
     total = sum(r['tottime_us'] for r in rows)
-    return {'robot': robot, 'samples': samples, 'total_us': total, 'top': rows[:14]}
+    return {'label': case.label, 'subscribed': case.subscribed_label,
+            'robot': case.model, 'samples': samples, 'total_us': total, 'top': rows[:14]}
 
 
 def run(quick=False):
@@ -321,24 +219,20 @@ def run(quick=False):
     gc.collect()
     try:
         results = {'package': manip_dynamics.__file__, 'samples': samples, 'compute': [],
-                   'scaling': []}
-        for label in ('panda', 'ur5'):
-            robot, joints = MODELS[label]
-            for mode in ('stub', 'rcl_all', 'rcl'):
-                results['compute'].append(
-                    measure(context, label, robot, joints, mode, samples))
-        results['compute'].append(measure(context, 'panda + h_e + qdd (topic)', 'panda',
-                                          None, 'stub', samples, wrench=True))
-        results['compute'].append(measure(
-            context, 'panda + J, Lambda, ABA, tau_ext, h_e estimate (efforts)', 'panda', None,
-            'stub', samples, extras=True))
-        for label in ('panda', 'ur5'):
-            robot, joints = MODELS[label]
-            results['compute'].append(measure_paced(context, label, robot, joints,
-                                                    samples // 10))
-        for label, (robot, joints) in MODELS.items():
-            results['scaling'].append(measure(context, label, robot, joints, 'stub', samples))
-        results['profile'] = profile(context, samples=samples)
+                   'scaling': [], 'bare': {k: v[1] for k, v in BARE.items()}}
+        for group in GROUPS:
+            results['compute'] += measure_group(context, group, 'stub', samples)
+        for model in ('panda', 'ur5'):  # rcl: nobody subscribes, ~/torques alone is built
+            every, alone = pair(model)
+            results['compute'] += measure_group(context, (every,), 'rcl_all', samples)
+            results['compute'] += measure_group(context, (alone,), 'rcl', samples)
+        for model in ('panda', 'ur5'):
+            results['compute'] += measure_group(context, pair(model), 'stub', samples // 10,
+                                                paced=True)
+        for model in MODELS:
+            results['scaling'] += measure_group(context, pair(model), 'stub', samples)
+        results['profile'] = profile(context, pair('panda')[0], samples)
+        results['profile_torques'] = profile(context, pair('panda')[1], samples)
     finally:
         rclpy.try_shutdown(context=context)
     return results
@@ -354,9 +248,10 @@ def main():
     results = run(args.quick)
     results['machine'] = machine()
     for row in results['compute'] + results['scaling']:
-        print(f"{row['label']:28s} n={row['n']:2d} {row['mode']:8s} "
-              f"node {row['node']['median']:7.1f}/{row['node']['p99']:7.1f} us  "
-              f"bare {row['bare']['median']:6.1f}/{row['bare']['p99']:6.1f} us  "
+        print(f"{row['label'][:28]:28s} n={row['n']:2d} {row['mode']:16s} "
+              f"{row['subscribed']:8s} node {row['node']['median']:7.1f}/"
+              f"{row['node']['p99']:7.1f} us  bare({row['bare_kind']}) "
+              f"{row['bare']['median']:6.2f}/{row['bare']['p99']:6.2f} us  "
               f"x{row['ratio_median']:.2f}")
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:

@@ -273,8 +273,8 @@ def match(sent, got):
             'load_late_us': percentiles(sent['late_us'])}
 
 
-def profile_summary(path, top=12):
-    """Summarize a cProfile file: the callback's share and the top functions."""
+def profile_summary(path, callback='_on_joint_state', top=12):
+    """Summarize a cProfile file: the callback's (a function name) share, the top functions."""
     import pstats
 
     stats = pstats.Stats(path).stats
@@ -284,15 +284,22 @@ def profile_summary(path, top=12):
         where = file.split('site-packages/')[-1].split(REPO + '/')[-1]
         name = f'{where}:{line}({func})' if line else func
         rows.append({'function': name, 'calls': nc, 'tottime_s': tt, 'cumtime_s': ct})
-        by_name.setdefault(func, (nc, ct))
+        if func == callback and where.startswith(CALLBACK_FILES[callback]):
+            by_name.setdefault(func, (nc, ct))
     rows.sort(key=lambda r: -r['tottime_s'])
-    calls, callback = by_name.get('_on_joint_state', (0, 0.0))
+    calls, seconds = by_name.get(callback, (0, 0.0))
     publish = max((r['cumtime_s'] for r in rows
                    if r['function'].endswith('rclpy_pybind11.publish>')), default=0.0)
-    return {'total_s': sum(r['tottime_s'] for r in rows), 'callback_s': callback,
-            'callback_calls': calls, 'publish_s': publish, 'top': rows[:top]}
+    return {'total_s': sum(r['tottime_s'] for r in rows), 'callback': callback,
+            'callback_s': seconds, 'callback_calls': calls, 'publish_s': publish,
+            'top': rows[:top]}
 
 
+#: Where each profiled callback is defined: the node's, and the relay's (its callback is
+#: the publisher's publish).
+CALLBACK_FILES = {'_on_joint_state': 'manip_dynamics/node/', 'publish': 'rclpy/publisher.py'}
+#: Rate of the profiled phases [Hz]: that of the CPU target.
+PROFILE_RATE = 2000.0
 #: The main phases at each rate: (target, executor). The relay runs on the executor
 #: the node uses (the floor it can reach) and on rclpy.spin (rclpy's default).
 MAIN = (('relay', 'events'), ('relay', 'default'), ('node', 'default'))
@@ -317,10 +324,13 @@ def run(quick=False, executors=True):
         for reliability in ('reliable', 'best_effort'):
             results['qos'].append(phase('relay', 2000.0, side, executor='events',
                                         reliability=reliability, workdir=workdir))
-    prof = os.path.join(workdir, 'node.prof')
-    results['profile_phase'] = phase('node', 1000.0, side, profile_out=prof, workdir=workdir)
-    if os.path.exists(prof):
-        results['profile'] = profile_summary(prof)
+    for target, key, callback in (('node', 'profile', '_on_joint_state'),
+                                  ('relay', 'relay_profile', 'publish')):
+        prof = os.path.join(workdir, f'{target}.prof')
+        results[key + '_phase'] = phase(target, PROFILE_RATE, side, executor='events',
+                                        profile_out=prof, workdir=workdir)
+        if os.path.exists(prof):
+            results[key] = profile_summary(prof, callback)
     return results
 
 

@@ -1,0 +1,279 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The benchmark targets, their verdicts in BENCHMARKS.md, and what bounds a missed one.
+
+Every verdict compares figures of the same run: the node against bare Pinocchio
+(section 1), ``~/torques`` alone against every output (section 1), the node
+against the trivial relay on the same executor (sections 2 and 3).
+"""
+
+#: per-sample compute, every output subscribed, <= this times bare Pinocchio.
+COMPUTE_RATIO = 1.5
+#: per-sample compute with only ~/torques subscribed <= this times every output's.
+TORQUES_RATIO = 0.6
+#: ~/torques p50 <= this times the relay's (EventsExecutor).
+LATENCY_RATIO = 1.2
+#: ~/torques p99 <= this [µs].
+P99_US = 1000.0
+#: CPU at 1 kHz <= this [% of one core].
+CPU_PERCENT = 50.0
+#: CPU at 2 kHz <= this times the relay's (EventsExecutor).
+CPU_RATIO = 1.3
+#: Drops at 2 kHz <= the relay's + this fraction of the samples sent.
+DROPS_EXTRA = 0.001
+RATES = (1000.0, 2000.0)
+
+
+def fmt(x, digits=1):
+    """Format a number, or '–' for None/NaN."""
+    if x is None or x != x:
+        return '–'
+    return f'{x:.{digits}f}'
+
+
+def verdict(met, gap=''):
+    """Return 'met' or '**not met** (gap)'."""
+    return 'met' if met else '**not met**' + (f' ({gap})' if gap else '')
+
+
+def ok(row):
+    """Say whether a phase produced figures."""
+    return row is not None and 'error' not in row
+
+
+def phases_by(results, target, rate, executor='default'):
+    """Return the main latency phase for (target, rate, executor), or None."""
+    for row in results['latency']['phases']:
+        if row['target'] == target and row['rate'] == rate and row['executor'] == executor:
+            return row
+    return None
+
+
+def compute_row(results, model, mode='stub', subscribed='all', table='compute'):
+    """Return the section-1 row of a plain model (panda, ur5), or None."""
+    return next((r for r in results['compute'][table] if r['label'] == model
+                 and r['mode'] == mode and r['subscribed'] == subscribed), None)
+
+
+def _compute_targets(results, add):
+    for mode in ('stub', 'stub, 1 ms idle'):
+        for model in ('panda', 'ur5'):
+            row = compute_row(results, model, mode)
+            if row is None:
+                continue
+            r = row['ratio_median']
+            which = model + ('' if mode == 'stub' else ', 1 ms idle')
+            add(f'| per-sample compute ≤ {COMPUTE_RATIO}× bare Pinocchio ({which}, every '
+                f'output subscribed) | {r:.2f}× median ({fmt(row["node"]["median"])} vs '
+                f'{fmt(row["bare"]["median"], 2)} µs), {row["ratio_p99"]:.2f}× p99 | '
+                f'{verdict(r <= COMPUTE_RATIO, f"{r / COMPUTE_RATIO:.1f}× the target")} |')
+    for mode in ('stub', 'stub, 1 ms idle'):
+        for model in ('panda', 'ur5'):
+            every = compute_row(results, model, mode)
+            alone = compute_row(results, model, mode, 'torques')
+            if every is None or alone is None:
+                continue
+            r = alone['node']['median'] / every['node']['median']
+            gap = f'{r / TORQUES_RATIO:.2f}× the target'
+            which = model + ('' if mode == 'stub' else ', 1 ms idle')
+            add(f'| per-sample compute with only ~/torques subscribed ≤ {TORQUES_RATIO}× '
+                f'every output subscribed ({which}, same loop) | {r:.2f}× '
+                f'({fmt(alone["node"]["median"])} vs {fmt(every["node"]["median"])} µs '
+                f'median) | {verdict(r <= TORQUES_RATIO, gap)} |')
+
+
+def _latency_targets(results, add):
+    for rate in RATES:
+        node = phases_by(results, 'node', rate)
+        floor = phases_by(results, 'relay', rate, 'events')
+        spin = phases_by(results, 'relay', rate, 'default')
+        if not ok(node) or not ok(floor):
+            add(f'| latency at {rate:.0f} Hz | a phase failed | **not measured** |')
+            continue
+        a, b = node['latency_us'], floor['latency_us']
+        ratio = a['p50'] / b['p50']
+        extra = spin_verdict = ''
+        if ok(spin):
+            r = a['p50'] / spin['latency_us']['p50']
+            extra = f'; {r:.2f}× relay (rclpy.spin)'
+            spin_verdict = ('; against relay (rclpy.spin): '
+                            f'{"met" if r <= LATENCY_RATIO else "not met"}')
+        add(f'| ~/torques p50 ≤ {LATENCY_RATIO}× relay p50 at {rate:.0f} Hz | {ratio:.2f}× '
+            f'relay (events), {fmt(a["p50"], 0)} vs {fmt(b["p50"], 0)} µs{extra} | '
+            f'{verdict(ratio <= LATENCY_RATIO, f"{ratio / LATENCY_RATIO:.2f}× the target")} '
+            f'against relay (events){spin_verdict} |')
+        gap = f'{a["p99"] / P99_US:.1f}× the target'
+        add(f'| ~/torques p99 ≤ 1 ms at {rate:.0f} Hz | {fmt(a["p99"], 0)} µs (relay (events) '
+            f'{fmt(b["p99"], 0)} µs) | {verdict(a["p99"] <= P99_US, gap)} |')
+        add(f'| zero drops at {rate:.0f} Hz | {node["drops"]} of {node["sent"]} (relay '
+            f'(events) {floor["drops"]}) | {verdict(node["drops"] == 0)} |')
+        if rate != 2000.0:
+            continue
+        allowed = floor['drops'] + DROPS_EXTRA * node['sent']
+        over = f'{node["drops"] - allowed:.0f} over'
+        add(f'| drops ≤ relay (events) + {100 * DROPS_EXTRA:.1f} % of those sent at '
+            f'{rate:.0f} Hz | {node["drops"]} of {node["sent"]}; relay (events) '
+            f'{floor["drops"]} of {floor["sent"]}: at most {allowed:.0f} allowed | '
+            f'{verdict(node["drops"] <= allowed, over)} |')
+        cpu = node['cpu_percent'] / floor['cpu_percent']
+        add(f'| CPU ≤ {CPU_RATIO}× relay (events) at {rate:.0f} Hz | {cpu:.2f}× '
+            f'({node["cpu_percent"]:.1f} vs {floor["cpu_percent"]:.1f} % of one core) | '
+            f'{verdict(cpu <= CPU_RATIO, f"{cpu / CPU_RATIO:.2f}× the target")} |')
+
+
+def targets(results, add):
+    """Add the Targets table."""
+    lat = results['latency']
+    add('## Targets')
+    add('')
+    add('| Target | Measured | Verdict |')
+    add('|---|---|---|')
+    _compute_targets(results, add)
+    _latency_targets(results, add)
+    node1k = phases_by(results, 'node', 1000.0)
+    if ok(node1k):
+        cpu = node1k['cpu_percent']
+        add(f'| CPU ≤ {CPU_PERCENT:.0f} % of one core at 1 kHz | {cpu:.1f} % | '
+            f'{verdict(cpu <= CPU_PERCENT, f"{cpu - CPU_PERCENT:.0f} points over")} |')
+        rss = node1k['rss_kb']
+        flat = abs(rss['growth']) <= 1024
+        add(f'| RSS flat at 1 kHz | {rss["start"] / 1024:.1f} → {rss["end"] / 1024:.1f} MiB '
+            f'({rss["growth"]:+d} KiB in {lat["duration"]:.0f} s) | {verdict(flat)} |')
+    add('')
+
+
+def _compute_bounds(results, text):
+    stub = compute_row(results, 'panda')
+    alone = compute_row(results, 'panda', subscribed='torques')
+    idle = compute_row(results, 'panda', 'stub, 1 ms idle')
+    if stub and stub['ratio_median'] > COMPUTE_RATIO:
+        over = stub['node']['median'] - stub['bare']['median']
+        trace = stub.get('trace')
+        calls = (f' The callback runs {trace["lines"]} Python lines and {trace["c_calls"]} C '
+                 'calls (numpy, rclpy) per sample besides the Pinocchio calls, each a few '
+                 'hundred ns on this CPU (the profile in section 1):' if trace else '')
+        floor = ''
+        if alone:
+            floor = (f' The same holds with only `~/torques` subscribed: '
+                     f'{alone["node"]["median"]:.1f} µs against '
+                     f'{alone["bare"]["median"]:.1f} µs for one `rnea` plus the friction '
+                     f'arithmetic in numpy ({alone["ratio_median"]:.1f}× that floor, '
+                     f'{alone["trace"]["lines"]} Python lines).')
+        cold = (f' With 1 ms of idle before each call, as at 1 kHz, both slow down alike '
+                f'(node {idle["node"]["median"]:.0f} µs, bare {idle["bare"]["median"]:.0f} µs, '
+                f'{idle["ratio_median"]:.2f}×): cold caches, not the code, set the absolute '
+                'figure in the running node.' if idle else '')
+        text.append(
+            f'- **Per-sample compute** ({stub["ratio_median"]:.2f}× bare Pinocchio for the '
+            f'Panda with every output subscribed, {stub["ratio_median"] / COMPUTE_RATIO:.1f}× '
+            f"the target): the node adds {over:.1f} µs to Pinocchio's "
+            f'{stub["bare"]["median"]:.1f} µs.{calls} that interpreter floor, not the '
+            'arithmetic, bounds it. Every term is computed once, in place, into the '
+            'preallocated message fields, and the count of lines and calls does not grow '
+            f'with n (section 4).{floor} 1.5× would take the whole callback in C/C++.{cold}')
+    for model in ('panda', 'ur5'):
+        every = compute_row(results, model)
+        only = compute_row(results, model, subscribed='torques')
+        if every and only and only['node']['median'] > TORQUES_RATIO * every['node']['median']:
+            text.append(
+                f'- **Only ~/torques subscribed ({model})**: '
+                f'{only["node"]["median"]:.1f} µs against {every["node"]["median"]:.1f} µs '
+                f'({only["node"]["median"] / every["node"]["median"]:.2f}×): '
+                f'{only["trace"]["lines"]} of {every["trace"]["lines"]} Python lines remain '
+                'per sample (name lookup, input checks, the finiteness check, the stamp, '
+                f'the statistics) and the floor, one `rnea` plus friction, is '
+                f'{only["bare"]["median"]:.1f} µs of the {every["bare"]["median"]:.1f} µs '
+                'of every term (the profile in section 1).')
+
+
+def _latency_bounds(results, text):
+    for rate in RATES:
+        node = phases_by(results, 'node', rate)
+        floor = phases_by(results, 'relay', rate, 'events')
+        if not ok(node) or not ok(floor):
+            continue
+        a, b = node['latency_us'], floor['latency_us']
+        if a['p99'] > P99_US or node['drops']:
+            text.append(
+                f'- **Tail and drops at {rate:.0f} Hz** (node p99 {a["p99"]:.0f} µs, '
+                f'{node["drops"]} drops): the trivial relay in the same run shows p99 '
+                f'{b["p99"]:.0f} µs and {floor["drops"]} drops (p99 ≤ 1 ms is '
+                f'{"met" if b["p99"] <= P99_US else "missed"} by the relay itself), and other '
+                f'processes used {node["foreign_cores"]:.2f} CPUs during the node\'s phase. '
+                'On 2 CPUs shared by the load, the target, the sink and that work, a process '
+                'kept off a CPU for more than 5 periods loses samples from the keep-last-5 '
+                "queues (the QoS of the node's contract, unchanged). The tail is the "
+                "machine's and rclpy's; the node's own share is its longer callback "
+                '(section 2).')
+        cb = node.get('callback_us')
+        if a['p50'] > LATENCY_RATIO * b['p50']:
+            own = (f" the node's callback takes {cb['mean']:.0f} µs on average in the running "
+                   'process (its /diagnostics), the synchronous publish of `~/torques` '
+                   'included, which the relay pays too;' if cb else '')
+            text.append(
+                f'- **Median latency at {rate:.0f} Hz** ({a["p50"] / b["p50"]:.2f}× the relay, '
+                f'{a["p50"] - b["p50"]:.0f} µs more):{own} '
+                + ('the rest is the compute' if cb else "the difference is the callback's "
+                   'compute') + ', run with cold caches (section 1, `1 ms idle` rows).')
+        if rate == 2000.0 and node['drops'] > floor['drops'] + DROPS_EXTRA * node['sent']:
+            text.append(
+                f'- **Drops at {rate:.0f} Hz beyond the relay\'s** ({node["drops"]} against '
+                f'{floor["drops"]}, {100 * node["drops"] / node["sent"]:.2f} % of those '
+                'sent): each sample keeps the node busy longer than the relay, so a '
+                'descheduling of the same length overflows its keep-last-5 queue sooner.')
+        if rate == 2000.0 and node['cpu_percent'] > CPU_RATIO * floor['cpu_percent']:
+            extra = 1e4 * (node['cpu_percent'] - floor['cpu_percent']) / rate
+            prof = results['latency'].get('profile')
+            why = ''
+            if prof and prof.get('callback_calls'):
+                why = (f' Under cProfile (section "Where the process spends its time") the '
+                       f'callback takes {1e6 * prof["callback_s"] / prof["callback_calls"]:.0f}'
+                       f' µs per sample, {1e6 * prof["publish_s"] / prof["callback_calls"]:.0f}'
+                       ' µs of it in `rcl_publish`, which the relay pays too.')
+            text.append(
+                f'- **CPU at {rate:.0f} Hz** ({node["cpu_percent"]:.1f} % against the '
+                f'relay\'s {floor["cpu_percent"]:.1f} %, '
+                f'{node["cpu_percent"] / floor["cpu_percent"]:.2f}×): the node spends '
+                f'{extra:.0f} µs of CPU per sample more than the relay'
+                + (f'; its callback takes {cb["mean"]:.0f} µs on average in the running '
+                   'process (wall clock, publish included)' if cb else '')
+                + f'. In process, warm, the compute alone is '
+                f'{_torques_median(results)} µs; at {rate:.0f} Hz the caches are cold '
+                'between two samples (section 1, `1 ms idle` rows).' + why)
+    node1k = phases_by(results, 'node', 1000.0)
+    relay1k = phases_by(results, 'relay', 1000.0, 'events')
+    if ok(node1k) and ok(relay1k) and node1k['cpu_percent'] > CPU_PERCENT:
+        text.append(
+            f'- **CPU at 1 kHz** ({node1k["cpu_percent"]:.0f} %): the relay alone costs '
+            f'{relay1k["cpu_percent"]:.0f} % on the same executor.')
+
+
+def _torques_median(results):
+    row = compute_row(results, 'panda', subscribed='torques')
+    return fmt(row['node']['median']) if row else '–'
+
+
+def bounds(results, add):
+    """Explain what bounds each figure that misses its target, with this run's numbers."""
+    text = []
+    _compute_bounds(results, text)
+    _latency_bounds(results, text)
+    if text:
+        add('## What bounds the figures that miss their targets')
+        add('')
+        for line in text:
+            add(line)
+        add('')
