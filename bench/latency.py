@@ -117,6 +117,10 @@ def target_command(target, executor, params_file, ns, reliability='reliable',
     python = [sys.executable]
     if profile_out:
         python += ['-m', 'cProfile', '-o', profile_out]
+    if target == 'shell':
+        argv = python + ['-m', 'bench.relay', '--shell', '--executor', 'events', '--ros-args',
+                         '--params-file', params_file, '-r', f'__ns:={ns}']
+        return argv, {}, f'{ns}/dynamics_node/torques'
     if target == 'relay':
         argv = python + ['-m', 'bench.relay', '--executor',
                          'single' if executor == 'default' else executor,
@@ -227,6 +231,7 @@ def phase(target, rate, duration, warmup=2.0, executor='default', reliability='r
             return result
         result['load_after'] = load_average()
         result['cpu_percent'] = 100.0 * (cpu1 - cpu0) / (wall1 - wall0)
+        result['cpu_s'], result['span_s'] = cpu1 - cpu0, wall1 - wall0
         rss = [kb for _, kb in sampler.samples] or [rss0]
         result['rss_kb'] = {'start': rss0, 'end': rss1, 'max': max(rss + [rss0, rss1]),
                             'growth': rss1 - rss0}
@@ -303,6 +308,8 @@ PROFILE_RATE = 2000.0
 #: The main phases at each rate: (target, executor). The relay runs on the executor
 #: the node uses (the floor it can reach) and on rclpy.spin (rclpy's default).
 MAIN = (('relay', 'events'), ('relay', 'default'), ('node', 'default'))
+#: At 2 kHz also dynamics_node's process with the relay's callback (bench.relay --shell).
+SHELL_RATE = 2000.0
 
 
 def run(quick=False, executors=True):
@@ -313,7 +320,8 @@ def run(quick=False, executors=True):
     results = {'duration': duration, 'side_duration': side, 'phases': [], 'executors': [],
                'qos': []}
     for rate in (1000.0, 2000.0):
-        for target, executor in MAIN:
+        main = MAIN + ((('shell', 'events'),) if rate == SHELL_RATE else ())
+        for target, executor in main:
             results['phases'].append(phase(target, rate, duration, executor=executor,
                                            workdir=workdir))
     if executors:

@@ -18,9 +18,14 @@
 Subscribes to ``joint_states`` and republishes each message unchanged on
 ``~/torques``, with dynamics_node's QoS, so its end-to-end latency is what
 rclpy and DDS alone cost on this machine. Also runs dynamics_node itself
-with a chosen executor (``--node``), for the executor comparison.
+with a chosen executor (``--node``), for the executor comparison, and
+dynamics_node with its per-sample work replaced by the relay's (``--shell``:
+the same process, parameters, publishers, subscriptions and timers, but each
+JointState republished as is on ``~/torques``), which splits the node's cost
+into what its process costs and what serving a sample costs.
 
-Run: ``python -m bench.relay [--node] [--executor single|multi|events] --ros-args ...``.
+Run: ``python -m bench.relay [--node | --shell] [--executor single|multi|events]
+--ros-args ...``.
 """
 
 import argparse
@@ -53,6 +58,18 @@ class Relay(Node):
                                  qos(reliability))
 
 
+def node_shell():
+    """Return a dynamics_node whose joint_states callback only republishes the message."""
+    from manip_dynamics.node.dynamics_node import DynamicsNode
+
+    class Shell(DynamicsNode):
+        """dynamics_node, each JointState republished on ~/torques instead of served."""
+
+        def _on_joint_state(self, msg):
+            self.outputs.publishers['~/torques'].publish(msg)
+    return Shell()
+
+
 def make_executor(name, context=None):
     """Return an executor by name: single, multi or events (rclpy.experimental)."""
     if name == 'multi':
@@ -83,6 +100,8 @@ def main(argv=None):
     argv = sys.argv if argv is None else argv
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--node', action='store_true', help='run dynamics_node instead')
+    parser.add_argument('--shell', action='store_true',
+                        help="run dynamics_node with the relay's callback instead")
     parser.add_argument('--executor', default='single', choices=('single', 'multi', 'events'))
     parser.add_argument('--reliability', default='reliable',
                         choices=('reliable', 'best_effort'))
@@ -93,6 +112,8 @@ def main(argv=None):
         if args.node:
             from manip_dynamics.node.dynamics_node import DynamicsNode
             node = DynamicsNode()
+        elif args.shell:
+            node = node_shell()
         else:
             node = Relay(args.reliability)
         executor = make_executor(args.executor)

@@ -19,6 +19,7 @@ The targets and the explanation of missed ones are in :mod:`bench.targets`.
 """
 
 from bench.targets import bounds
+from bench.targets import cpu_us
 from bench.targets import fmt
 from bench.targets import ok
 from bench.targets import phases_by
@@ -33,6 +34,8 @@ def label(row):
     if row['target'] == 'node':
         return 'dynamics_node' + ('' if row['executor'] == 'default'
                                   else f' ({row["executor"]})')
+    if row['target'] == 'shell':
+        return "dynamics_node shell (the relay's callback)"
     return 'relay (' + ('rclpy.spin' if row['executor'] == 'default' else row['executor']) + ')'
 
 
@@ -184,8 +187,12 @@ def _latency(results, add):
         'each sample computes tau alone) on its default executor; the relay is '
         "`bench/relay.py`, JointState in → the same JointState out with the node's QoS, on "
         'the EventsExecutor the node uses (the floor reachable in rclpy) and on `rclpy.spin` '
-        f"(rclpy's default). Reliable, keep-last 5 everywhere. {lat['duration']:.0f} s "
-        'measured per phase after 2 s of warm-up; µs.')
+        "(rclpy's default). At 2 kHz also the `dynamics_node shell`: the node's own process "
+        '(same parameters, publishers, subscriptions, timers, EventsExecutor) whose '
+        "joint_states callback only republishes the message, as the relay's does "
+        "(`bench/relay.py --shell`): shell − relay is what the node's process costs, "
+        'node − shell what serving a sample costs. Reliable, keep-last 5 everywhere. '
+        f"{lat['duration']:.0f} s measured per phase after 2 s of warm-up; µs.")
     add('')
     _latency_table(lat['phases'], add)
     add('')
@@ -228,8 +235,8 @@ def _resources(results, add):
     add('## 3. CPU and memory')
     add('')
     add('User + system CPU time of the target process (all its threads, DDS included) over '
-        'the measured window, and its RSS, sampled every 0.5 s. CPU µs per sample = the CPU '
-        'share × the period of the rate.')
+        'the measured window, and its RSS, sampled every 0.5 s. CPU µs per sample = CPU time / '
+        'samples sent in the window.')
     add('')
     add('| Target | Rate | CPU % of one core | CPU µs per sample | RSS start | RSS end | Growth '
         '| Slope |')
@@ -238,7 +245,7 @@ def _resources(results, add):
         if ok(row):
             rss = row['rss_kb']
             add(f'| {label(row)} | {row["rate"]:.0f} Hz | {row["cpu_percent"]:.1f} | '
-                f'{1e4 * row["cpu_percent"] / row["rate"]:.0f} | '
+                f'{cpu_us(row):.0f} | '
                 f'{rss["start"] / 1024:.1f} MiB | {rss["end"] / 1024:.1f} MiB | '
                 f'{rss["growth"]:+d} KiB | {fmt(rss.get("slope_per_min"), 0)} KiB/min |')
     add('')

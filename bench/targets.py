@@ -54,6 +54,13 @@ def ok(row):
     return row is not None and 'error' not in row
 
 
+def cpu_us(row):
+    """Return a phase's target CPU time per sample sent [µs]."""
+    if row.get('cpu_s') is not None and row.get('sent'):
+        return 1e6 * row['cpu_s'] / row['sent']
+    return 1e4 * row['cpu_percent'] / row['rate']
+
+
 def phases_by(results, target, rate, executor='default'):
     """Return the main latency phase for (target, rate, executor), or None."""
     for row in results['latency']['phases']:
@@ -184,19 +191,37 @@ def _compute_bounds(results, text):
             'arithmetic, bounds it. Every term is computed once, in place, into the '
             'preallocated message fields, and the count of lines and calls does not grow '
             f'with n (section 4).{floor} 1.5× would take the whole callback in C/C++.{cold}')
-    for model in ('panda', 'ur5'):
-        every = compute_row(results, model)
-        only = compute_row(results, model, subscribed='torques')
-        if every and only and only['node']['median'] > TORQUES_RATIO * every['node']['median']:
-            text.append(
-                f'- **Only ~/torques subscribed ({model})**: '
-                f'{only["node"]["median"]:.1f} µs against {every["node"]["median"]:.1f} µs '
-                f'({only["node"]["median"] / every["node"]["median"]:.2f}×): '
-                f'{only["trace"]["lines"]} of {every["trace"]["lines"]} Python lines remain '
-                'per sample (name lookup, input checks, the finiteness check, the stamp, '
-                f'the statistics) and the floor, one `rnea` plus friction, is '
-                f'{only["bare"]["median"]:.1f} µs of the {every["bare"]["median"]:.1f} µs '
-                'of every term (the profile in section 1).')
+    for mode in ('stub', 'stub, 1 ms idle'):
+        for model in ('panda', 'ur5'):
+            _torques_bound(results, model, mode, text)
+
+
+def _torques_bound(results, model, mode, text):
+    every = compute_row(results, model, mode)
+    only = compute_row(results, model, mode, 'torques')
+    if not every or not only or only['node']['median'] <= TORQUES_RATIO * every['node']['median']:
+        return
+    a, b = every['node']['median'], only['node']['median']
+    lines = (f' {only["trace"]["lines"]} of {every["trace"]["lines"]} Python lines remain per '
+             'sample (name lookup, input checks, the finiteness check, the stamp, the '
+             'statistics);' if 'trace' in only and 'trace' in every else '')
+    cold = ''
+    if mode != 'stub':
+        warm_a, warm_b = compute_row(results, model), compute_row(results, model,
+                                                                  subscribed='torques')
+        if warm_a and warm_b:
+            cold = (f' Idle before each call adds {a - warm_a["node"]["median"]:.0f} µs to '
+                    f'every output and {b - warm_b["node"]["median"]:.0f} µs to ~/torques '
+                    f'alone (the baselines: {every["bare"]["median"]:.0f} and '
+                    f'{only["bare"]["median"]:.0f} µs against '
+                    f'{warm_a["bare"]["median"]:.1f} and {warm_b["bare"]["median"]:.1f} µs '
+                    'warm): refilling the caches costs nearly as much whatever is computed, '
+                    'so the ratio moves towards 1 when the CPU idles between samples.')
+    text.append(
+        f'- **Only ~/torques subscribed ({model}, {mode})**: {b:.1f} µs against {a:.1f} µs '
+        f'({b / a:.2f}×, {b / a / TORQUES_RATIO:.2f}× the target):{lines} the floor, one '
+        f'`rnea` plus friction, is {only["bare"]["median"]:.1f} µs of the '
+        f'{every["bare"]["median"]:.1f} µs of every term (the profile in section 1).{cold}')
 
 
 def _latency_bounds(results, text):
@@ -235,30 +260,49 @@ def _latency_bounds(results, text):
                 'sent): each sample keeps the node busy longer than the relay, so a '
                 'descheduling of the same length overflows its keep-last-5 queue sooner.')
         if rate == 2000.0 and node['cpu_percent'] > CPU_RATIO * floor['cpu_percent']:
-            extra = 1e4 * (node['cpu_percent'] - floor['cpu_percent']) / rate
-            prof = results['latency'].get('profile')
-            why = ''
-            if prof and prof.get('callback_calls'):
-                why = (f' Under cProfile (section "Where the process spends its time") the '
-                       f'callback takes {1e6 * prof["callback_s"] / prof["callback_calls"]:.0f}'
-                       f' µs per sample, {1e6 * prof["publish_s"] / prof["callback_calls"]:.0f}'
-                       ' µs of it in `rcl_publish`, which the relay pays too.')
-            text.append(
-                f'- **CPU at {rate:.0f} Hz** ({node["cpu_percent"]:.1f} % against the '
-                f'relay\'s {floor["cpu_percent"]:.1f} %, '
-                f'{node["cpu_percent"] / floor["cpu_percent"]:.2f}×): the node spends '
-                f'{extra:.0f} µs of CPU per sample more than the relay'
-                + (f'; its callback takes {cb["mean"]:.0f} µs on average in the running '
-                   'process (wall clock, publish included)' if cb else '')
-                + f'. In process, warm, the compute alone is '
-                f'{_torques_median(results)} µs; at {rate:.0f} Hz the caches are cold '
-                'between two samples (section 1, `1 ms idle` rows).' + why)
+            text.append(_cpu_bound(results, node, floor, rate))
     node1k = phases_by(results, 'node', 1000.0)
     relay1k = phases_by(results, 'relay', 1000.0, 'events')
     if ok(node1k) and ok(relay1k) and node1k['cpu_percent'] > CPU_PERCENT:
         text.append(
             f'- **CPU at 1 kHz** ({node1k["cpu_percent"]:.0f} %): the relay alone costs '
             f'{relay1k["cpu_percent"]:.0f} % on the same executor.')
+
+
+def _cpu_bound(results, node, floor, rate):
+    """Explain the node's CPU against the relay's at ``rate``, split with the shell phase."""
+    per_node, per_relay = cpu_us(node), cpu_us(floor)
+    out = (f'- **CPU at {rate:.0f} Hz** ({node["cpu_percent"]:.1f} % against the relay\'s '
+           f'{floor["cpu_percent"]:.1f} %, {node["cpu_percent"] / floor["cpu_percent"]:.2f}×, '
+           f'{node["cpu_percent"] / floor["cpu_percent"] / CPU_RATIO:.2f}× the target; '
+           f'{per_node:.0f} against {per_relay:.0f} µs of CPU per sample):')
+    shell = phases_by(results, 'shell', rate, 'events')
+    if ok(shell):
+        per_shell = cpu_us(shell)
+        out += (" the node's process with the relay's callback (shell) takes "
+                f'{per_shell:.0f} µs per sample ({shell["cpu_percent"]:.1f} %), so the '
+                f'process itself (its executor, entities, timers) adds '
+                f'{per_shell - per_relay:.0f} µs and serving the sample '
+                f'{per_node - per_shell:.0f} µs.')
+    else:
+        out += f' the node spends {per_node - per_relay:.0f} µs per sample more.'
+    cb = node.get('callback_us')
+    if cb:
+        out += (f' Its callback takes {cb["mean"]:.0f} µs on average in the running process '
+                '(wall clock, the publish included).')
+    idle = compute_row(results, 'panda', 'stub, 1 ms idle', 'torques')
+    out += (f' In process, the compute of ~/torques alone is {_torques_median(results)} µs '
+            'warm' + (f' and {idle["node"]["median"]:.0f} µs after 1 ms of idle (cold caches, '
+                      f'the floor rnea + friction {idle["bare"]["median"]:.0f} µs)' if idle
+                      else '') + '.')
+    prof = results['latency'].get('profile')
+    if prof and prof.get('callback_calls'):
+        calls = prof['callback_calls']
+        out += (' Under cProfile (last section) the callback takes '
+                f'{1e6 * prof["callback_s"] / calls:.0f} µs per sample, '
+                f'{1e6 * prof["publish_s"] / calls:.0f} µs of it in `rcl_publish`, which the '
+                'relay pays too; the rest is the Python and numpy work of the sample.')
+    return out
 
 
 def _torques_median(results):
