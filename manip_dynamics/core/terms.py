@@ -175,11 +175,11 @@ def compute_into(model, out, q, qd=None, qdd=None, h_e=None, wrench_frame=None,
     qp = coords.config(q)
     v = coords.to_model(qd)
     if plan.B:
-        np.copyto(out.B, coords.mat_out(pin.crba(pm, data, qp)))
+        out.B[...] = coords.mat_out(pin.crba(pm, data, qp))
     if plan.C:
-        np.copyto(out.C, coords.mat_out(pin.computeCoriolisMatrix(pm, data, qp, v)))
+        out.C[...] = coords.mat_out(pin.computeCoriolisMatrix(pm, data, qp, v))
     if plan.g:
-        np.copyto(out.g, coords.vec_out(pin.computeGeneralizedGravity(pm, data, qp)))
+        out.g[...] = coords.vec_out(pin.computeGeneralizedGravity(pm, data, qp))
     if plan.potential:
         out.potential = float(pin.computePotentialEnergy(pm, data, qp))
     J = None
@@ -219,7 +219,7 @@ def compute_into(model, out, q, qd=None, qdd=None, h_e=None, wrench_frame=None,
                 np.add(out.coriolis, out.g, out=tau)
         else:
             a = coords.to_model(qdd)
-            np.copyto(tau, coords.vec_out(pin.rnea(pm, data, qp, v, a)))
+            tau[...] = coords.vec_out(pin.rnea(pm, data, qp, v, a))
         if friction is not None and friction.active:
             tau += out.friction
         if h is not None:
