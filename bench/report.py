@@ -86,7 +86,7 @@ def _compute(results, add):
     add('The node is built in-process on a private rclpy Context and its joint_states '
         'callback is called directly with pre-built JointState messages (64 random states, '
         'friction on, no wrench and acceleration_source zero unless noted). Each row is one '
-        'node configuration (a `Case` of `bench/compute.py`); the rows of one model (every '
+        'node configuration (a `Case` of `bench/cases.py`); the rows of one model (every '
         'output, only `~/torques`) and their baselines are timed in the same loop, in blocks '
         'of 500 calls taken in turn. Modes: `stub`: `Publisher.publish` is a no-op and each '
         'output has the subscriber count of the row: "every output" = one subscriber on '

@@ -254,11 +254,7 @@ def _latency_bounds(results, text):
                 + ('the rest is the compute' if cb else "the difference is the callback's "
                    'compute') + ', run with cold caches (section 1, `1 ms idle` rows).')
         if rate == 2000.0 and node['drops'] > floor['drops'] + DROPS_EXTRA * node['sent']:
-            text.append(
-                f'- **Drops at {rate:.0f} Hz beyond the relay\'s** ({node["drops"]} against '
-                f'{floor["drops"]}, {100 * node["drops"] / node["sent"]:.2f} % of those '
-                'sent): each sample keeps the node busy longer than the relay, so a '
-                'descheduling of the same length overflows its keep-last-5 queue sooner.')
+            text.append(_drops_bound(results, node, floor, rate))
         if rate == 2000.0 and node['cpu_percent'] > CPU_RATIO * floor['cpu_percent']:
             text.append(_cpu_bound(results, node, floor, rate))
     node1k = phases_by(results, 'node', 1000.0)
@@ -267,6 +263,34 @@ def _latency_bounds(results, text):
         text.append(
             f'- **CPU at 1 kHz** ({node1k["cpu_percent"]:.0f} %): the relay alone costs '
             f'{relay1k["cpu_percent"]:.0f} % on the same executor.')
+
+
+def _drops_bound(results, node, floor, rate):
+    """Explain drops beyond the relay's at ``rate`` with the stalls seen in the same phases."""
+    allowed = floor['drops'] + DROPS_EXTRA * node['sent']
+    shell = phases_by(results, 'shell', rate, 'events')
+    others = f'the relay\'s phase {floor.get("skipped", 0)}'
+    if ok(shell):
+        others += f', the shell\'s {shell.get("skipped", 0)}'
+    out = (f'- **Drops at {rate:.0f} Hz beyond the relay\'s** ({node["drops"]} of '
+           f'{node["sent"]}, {100 * node["drops"] / node["sent"]:.2f} %, against '
+           f'{floor["drops"]} for the relay: {node["drops"] - allowed:.0f} more than the '
+           f'{allowed:.0f} allowed): they come in bursts, when the processes are kept off '
+           'the CPUs: a target stalled for T loses about T × rate − 5 samples from its '
+           'keep-last-5 queue, whatever it computes. The largest latency of the phase was '
+           f'{node["latency_us"]["max"] / 1e3:.0f} ms (the relay\'s '
+           f'{floor["latency_us"]["max"] / 1e3:.0f} ms), and the load process, on the same '
+           f'machine, woke up more than a period late {node.get("skipped", 0)} times '
+           f"during the node's phase ({others}).")
+    if ok(shell):
+        out += (" The node's own process with the relay's callback (shell) dropped "
+                f'{shell["drops"]}.')
+    cb = node.get('callback_us')
+    if cb:
+        out += (f' What is the node\'s: its callback takes {cb["mean"]:.0f} µs on average '
+                f'(publish included) of the {1e6 / rate:.0f} µs period, so it has less '
+                'slack than the relay to absorb shorter stalls.')
+    return out
 
 
 def _cpu_bound(results, node, floor, rate):
