@@ -243,16 +243,8 @@ def _latency_bounds(results, text):
                 "queues (the QoS of the node's contract, unchanged). The tail is the "
                 "machine's and rclpy's; the node's own share is its longer callback "
                 '(section 2).')
-        cb = node.get('callback_us')
         if a['p50'] > LATENCY_RATIO * b['p50']:
-            own = (f" the node's callback takes {cb['mean']:.0f} µs on average in the running "
-                   'process (its /diagnostics), the synchronous publish of `~/torques` '
-                   'included, which the relay pays too;' if cb else '')
-            text.append(
-                f'- **Median latency at {rate:.0f} Hz** ({a["p50"] / b["p50"]:.2f}× the relay, '
-                f'{a["p50"] - b["p50"]:.0f} µs more):{own} '
-                + ('the rest is the compute' if cb else "the difference is the callback's "
-                   'compute') + ', run with cold caches (section 1, `1 ms idle` rows).')
+            text.append(_median_bound(results, node, floor, rate))
         if rate == 2000.0 and node['drops'] > floor['drops'] + DROPS_EXTRA * node['sent']:
             text.append(_drops_bound(results, node, floor, rate))
         if rate == 2000.0 and node['cpu_percent'] > CPU_RATIO * floor['cpu_percent']:
@@ -263,6 +255,30 @@ def _latency_bounds(results, text):
         text.append(
             f'- **CPU at 1 kHz** ({node1k["cpu_percent"]:.0f} %): the relay alone costs '
             f'{relay1k["cpu_percent"]:.0f} % on the same executor.')
+
+
+def _median_bound(results, node, floor, rate):
+    """Explain a median latency above the target with the CPU per sample of each rate."""
+    a, b = node['latency_us'], floor['latency_us']
+    out = (f'- **Median latency at {rate:.0f} Hz** ({a["p50"] / b["p50"]:.2f}× the relay, '
+           f'{a["p50"] / b["p50"] / LATENCY_RATIO:.2f}× the target, {a["p50"] - b["p50"]:.0f} '
+           f'µs more): the node spends {cpu_us(node) - cpu_us(floor):.0f} µs of CPU per '
+           'sample more than the relay at this rate')
+    for other in RATES:
+        n, f = phases_by(results, 'node', other), phases_by(results, 'relay', other, 'events')
+        if other != rate and ok(n) and ok(f):
+            out += f' ({cpu_us(n) - cpu_us(f):.0f} µs at {other:.0f} Hz)'
+    idle = compute_row(results, 'panda', 'stub, 1 ms idle', 'torques')
+    out += (': serving a sample after an idle CPU runs with cold caches (section 1: ~/torques '
+            f'alone {_torques_median(results)} µs in process warm'
+            + (f', {idle["node"]["median"]:.0f} µs after 1 ms of idle' if idle else '')
+            + '), and the one synchronous publish of ~/torques, which the relay pays too, '
+            'comes after it.')
+    cb = node.get('callback_us')
+    if cb:
+        out += (f' The callback takes {cb["mean"]:.0f} µs on average in the running process '
+                '(its /diagnostics, the publish included).')
+    return out
 
 
 def _drops_bound(results, node, floor, rate):
@@ -305,9 +321,10 @@ def _cpu_bound(results, node, floor, rate):
         per_shell = cpu_us(shell)
         out += (" the node's process with the relay's callback (shell) takes "
                 f'{per_shell:.0f} µs per sample ({shell["cpu_percent"]:.1f} %), so the '
-                f'process itself (its executor, entities, timers) adds '
-                f'{per_shell - per_relay:.0f} µs and serving the sample '
-                f'{per_node - per_shell:.0f} µs.')
+                'process itself (its executor, entities, timers) '
+                + (f'adds {per_shell - per_relay:.0f} µs' if per_shell > per_relay else
+                   f'costs nothing more (shell − relay: {per_shell - per_relay:.0f} µs)')
+                + f' and serving the sample takes {per_node - per_shell:.0f} µs.')
     else:
         out += f' the node spends {per_node - per_relay:.0f} µs per sample more.'
     cb = node.get('callback_us')
