@@ -47,6 +47,11 @@ STATES = 64
 TORQUES = '~/torques'
 #: ``Case.subscribed`` for every output.
 ALL = 'all'
+#: The outputs of the seed's terms (B, C, g, C qd, friction, J^T h_e, the energies, the
+#: effort command, tau): what the bare ``terms`` baseline computes too.
+SEED_OUTPUTS = ('~/inertia_matrix', '~/coriolis_matrix', '~/gravity_torques',
+                '~/coriolis_torques', '~/friction_torques', '~/external_torques',
+                '~/energy', '~/effort_command', TORQUES)
 #: Friction of every case [N·m·s/rad], [N·m] (per joint).
 VISCOUS, COULOMB = 0.3, 0.5
 
@@ -58,7 +63,8 @@ class Case:
     Attributes:
         label: The row's name in the report.
         model: A key of :data:`bench.common.MODELS`.
-        subscribed: ALL, or the topics with a subscriber (``~/torques`` is always built).
+        subscribed: ALL, or the topics with a subscriber (``~/torques`` is always built;
+            default: :data:`SEED_OUTPUTS`).
         parameters: Node parameters besides robot_model, joints and friction.
         efforts: Whether the JointState messages carry efforts (enables the estimates).
         wrench: Latch an ~/external_wrench and a ~/reference_acceleration
@@ -68,7 +74,7 @@ class Case:
 
     label: str
     model: str
-    subscribed: object = ALL
+    subscribed: object = SEED_OUTPUTS
     parameters: dict = dataclasses.field(default_factory=dict)
     efforts: bool = False
     wrench: bool = False
@@ -81,9 +87,11 @@ class Case:
 
     @property
     def subscribed_label(self):
-        """'all', 'torques' or the subscribed topics, for the report."""
+        """'all', 'seed', 'torques' or the subscribed topics, for the report."""
         if self.subscribed == ALL:
             return 'all'
+        if set(self.subscribed) == set(SEED_OUTPUTS):
+            return 'seed'
         return 'torques' if self.torques_only else ', '.join(self.subscribed)
 
 
@@ -92,17 +100,22 @@ SEED_ONLY = {'publish_jacobian': False, 'publish_task_space_inertia': False}
 
 
 def pair(model):
-    """Return the two cases of a model: all outputs subscribed, only ~/torques."""
+    """Return two cases of a model: the seed's outputs subscribed, only ~/torques."""
     return (Case(model, model),
             Case(model, model, subscribed=(TORQUES,), bare='tau'))
 
 
+def every_output(model):
+    """Return the case of a model with every output it builds without efforts subscribed."""
+    return Case(model, model, subscribed=ALL)
+
+
 #: Each group is timed in one interleaved loop.
 GROUPS = (
-    pair('panda'),
-    pair('ur5'),
+    pair('panda') + (every_output('panda'),),
+    pair('ur5') + (every_output('ur5'),),
     (Case('panda + h_e + qdd (topic)', 'panda', wrench=True),),
-    (Case('panda + J, Lambda, ABA, tau_ext, h_e estimate (efforts)', 'panda',
+    (Case('panda + J, Lambda and the estimates (efforts)', 'panda', subscribed=ALL,
           parameters={'publish_jacobian': True, 'publish_task_space_inertia': True},
           efforts=True),),
 )

@@ -52,6 +52,7 @@ import sys
 import time
 
 from bench.cases import BARE
+from bench.cases import every_output
 from bench.cases import GROUPS
 from bench.cases import make_node
 from bench.cases import pair
@@ -223,8 +224,9 @@ def run(quick=False):
         for group in GROUPS:
             results['compute'] += measure_group(context, group, 'stub', samples)
         for model in ('panda', 'ur5'):  # rcl: nobody subscribes, ~/torques alone is built
-            every, alone = pair(model)
-            results['compute'] += measure_group(context, (every,), 'rcl_all', samples)
+            alone = pair(model)[1]
+            results['compute'] += measure_group(context, (every_output(model),), 'rcl_all',
+                                                samples)
             results['compute'] += measure_group(context, (alone,), 'rcl', samples)
         for model in ('panda', 'ur5'):
             results['compute'] += measure_group(context, pair(model), 'stub', samples // 10,

@@ -26,7 +26,7 @@ from bench.targets import phases_by
 from bench.targets import RATES
 from bench.targets import targets
 
-SUBSCRIBED = {'all': 'every output', 'torques': 'only ~/torques'}
+SUBSCRIBED = {'all': 'every output', 'seed': "the seed's outputs", 'torques': 'only ~/torques'}
 
 
 def label(row):
@@ -86,14 +86,18 @@ def _compute(results, add):
     add('The node is built in-process on a private rclpy Context and its joint_states '
         'callback is called directly with pre-built JointState messages (64 random states, '
         'friction on, no wrench and acceleration_source zero unless noted). Each row is one '
-        'node configuration (a `Case` of `bench/cases.py`); the rows of one model (every '
-        'output, only `~/torques`) and their baselines are timed in the same loop, in blocks '
-        'of 500 calls taken in turn. Modes: `stub`: `Publisher.publish` is a no-op and each '
-        'output has the subscriber count of the row: "every output" = one subscriber on '
-        "each output the configuration enables (the seed's terms: `~/jacobian` and "
-        '`~/task_space_inertia` off, and the estimates, which need efforts, skipped because '
-        'the messages carry none, unless the row says otherwise); "only ~/torques" = no '
-        'subscriber anywhere else, so a sample computes tau alone (one RNEA pass plus '
+        'node configuration (a `Case` of `bench/cases.py`); the rows of one model (the '
+        "seed's outputs, only `~/torques`, every output) and their baselines are timed in the "
+        'same loop, in blocks of 500 calls taken in turn. Modes: `stub`: `Publisher.publish` '
+        'is a no-op and each output has the subscriber count of the row: "the seed\'s outputs" '
+        "= one subscriber on each output of the seed's terms (`~/inertia_matrix`, "
+        '`~/coriolis_matrix`, `~/gravity_torques`, `~/coriolis_torques`, `~/friction_torques`, '
+        '`~/external_torques`, `~/energy`, `~/effort_command`, `~/torques`: what the "terms" '
+        'baseline computes); "every output" = one on each output the configuration builds '
+        '(`~/jacobian` and `~/task_space_inertia` are off and the outputs that need efforts '
+        'skipped, the messages carrying none, unless the row says otherwise: this adds '
+        '`~/payload_capacity`); "only ~/torques" = no subscriber anywhere else, so a sample '
+        'computes tau alone (one RNEA pass plus '
         'friction and Jᵀh_e). `rcl_all`: every output subscribed and really published '
         '(`rcl_publish`: serialization and a DDS write to no reader). `rcl`: real publishers '
         'nobody subscribes to, as deployed: `~/torques` alone is built and published. '
@@ -118,7 +122,7 @@ def _compute(results, add):
             f'{row["ratio_median"]:.2f}× | {row["ratio_p99"]:.2f}× |')
     add('')
     _torques_table(c['compute'], add)
-    for key, what in (('profile', 'every output subscribed'),
+    for key, what in (('profile', "the seed's outputs subscribed"),
                       ('profile_torques', 'only ~/torques subscribed')):
         prof = c.get(key)
         if not prof:
@@ -134,7 +138,7 @@ def _compute(results, add):
 def _torques_table(rows, add):
     pairs = []
     for every in rows:
-        if every['subscribed'] != 'all' or every['label'] not in ('panda', 'ur5'):
+        if every['subscribed'] != 'seed' or every['label'] not in ('panda', 'ur5'):
             continue
         alone = next((r for r in rows if r['label'] == every['label']
                       and r['mode'] == every['mode'] and r['subscribed'] == 'torques'), None)
@@ -142,11 +146,11 @@ def _torques_table(rows, add):
             pairs.append((every, alone))
     if not pairs:
         return
-    add('Only `~/torques` subscribed against every output, same loop (medians, µs; the floor '
-        'is the "rnea + friction" baseline):')
+    add("Only `~/torques` subscribed against the seed's outputs, same loop (medians, µs; the "
+        'floor is the "rnea + friction" baseline):')
     add('')
-    add('| Model | Mode | Every output | Only ~/torques | Ratio | Python lines (every / only) '
-        '| Floor | Only ~/torques − floor |')
+    add("| Model | Mode | The seed's outputs | Only ~/torques | Ratio | Python lines (seed / "
+        'only) | Floor | Only ~/torques − floor |')
     add('|---|---|---|---|---|---|---|---|')
     for every, alone in pairs:
         a, b = every['node']['median'], alone['node']['median']
@@ -253,17 +257,17 @@ def _resources(results, add):
 
 def _scaling(results, add):
     rows = results['compute']['scaling']
-    every = [r for r in rows if r['subscribed'] == 'all']
+    every = [r for r in rows if r['subscribed'] == 'seed']
     alone = {r['label']: r for r in rows if r['subscribed'] == 'torques'}
     add('## 4. Scaling with the number of joints')
     add('')
-    add('Stub mode as in section 1 (friction on), every output and only `~/torques` '
+    add("Stub mode as in section 1 (friction on), the seed's outputs and only `~/torques` "
         'subscribed, each against its baseline in the same loop. Overhead = node − baseline: '
         'what the node adds to Pinocchio. "Lines" and "C calls" count, for one sample, the '
         "Python line events and the calls into C (numpy, rclpy; Pinocchio's Boost.Python "
         'calls are not counted) that the callback makes.')
     add('')
-    add('| Model | n | Every output µs | Terms µs | Overhead µs | Ratio | Lines | C calls '
+    add("| Model | n | The seed's outputs µs | Terms µs | Overhead µs | Ratio | Lines | C calls "
         '| Only ~/torques µs | rnea + friction µs | Overhead µs | Lines | C calls |')
     add('|---|---|---|---|---|---|---|---|---|---|---|---|---|')
     for row in every:
@@ -281,7 +285,7 @@ def _scaling(results, add):
             f'{row["ratio_median"]:.2f}× | {t.get("lines", "–")} | {t.get("c_calls", "–")} |'
             + tail)
     add('')
-    groups = (('every output', every), ('only ~/torques', list(alone.values())))
+    groups = (("the seed's outputs", every), ('only ~/torques', list(alone.values())))
     fits = [(what, _fit(group)) for what, group in groups]
     fits = [(what, fit) for what, fit in fits if fit]
     if fits:
