@@ -44,6 +44,8 @@ from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.node.dynamics_node import DynamicsNode
 
 STATES = 64
+#: Stamp step between two of the messages [ns] (1 kHz).
+PERIOD_NS = 1_000_000
 TORQUES = '~/torques'
 #: ``Case.subscribed`` for every output.
 ALL = 'all'
@@ -110,9 +112,15 @@ def every_output(model):
     return Case(model, model, subscribed=ALL)
 
 
+#: The Panda's pair from messages that carry efforts, as drivers (and the latency
+#: benchmark's load) send them: every sample with efforts also feeds the payload estimator.
+PANDA_EFFORTS = (Case('panda, efforts in the message', 'panda', efforts=True),
+                 Case('panda, efforts in the message', 'panda', subscribed=(TORQUES,),
+                      efforts=True, bare='tau'))
+
 #: Each group is timed in one interleaved loop.
 GROUPS = (
-    pair('panda') + (every_output('panda'),),
+    pair('panda') + (every_output('panda'),) + PANDA_EFFORTS,
     pair('ur5') + (every_output('ur5'),),
     (Case('panda + h_e + qdd (topic)', 'panda', wrench=True),),
     (Case('panda + J, Lambda and the estimates (efforts)', 'panda', subscribed=ALL,
@@ -163,7 +171,11 @@ def make_node(context, case, mode='stub'):
 
 
 def states(model, count=STATES, seed=0, effort=False):
-    """Return ``count`` JointState messages and their (q, v) in Pinocchio's order."""
+    """Return ``count`` JointState messages and their (q, v) in Pinocchio's order.
+
+    The messages are stamped :data:`PERIOD_NS` apart, as a 1 kHz stream (the stamp steps
+    back once per cycle through them, which restarts what integrates over time).
+    """
     rng = np.random.default_rng(seed)
     lower, upper = model.position_limits
     lower = np.where(np.isfinite(lower), lower, -np.pi)
@@ -174,7 +186,7 @@ def states(model, count=STATES, seed=0, effort=False):
         q = rng.uniform(lower, upper)
         qd = rng.uniform(-1.0, 1.0, model.n)
         msg = JointState()
-        msg.header.stamp = Time(sec=k, nanosec=1000 * k)
+        msg.header.stamp = Time(sec=1, nanosec=k * PERIOD_NS)
         msg.name = list(model.joint_names)
         msg.position = q.tolist()
         msg.velocity = qd.tolist()

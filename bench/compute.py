@@ -56,6 +56,7 @@ from bench.cases import every_output
 from bench.cases import GROUPS
 from bench.cases import make_node
 from bench.cases import pair
+from bench.cases import PANDA_EFFORTS
 from bench.cases import states
 from bench.common import isolate
 from bench.common import machine
@@ -235,6 +236,7 @@ def run(quick=False):
             results['scaling'] += measure_group(context, pair(model), 'stub', samples)
         results['profile'] = profile(context, pair('panda')[0], samples)
         results['profile_torques'] = profile(context, pair('panda')[1], samples)
+        results['profile_efforts'] = profile(context, PANDA_EFFORTS[1], samples)
     finally:
         rclpy.try_shutdown(context=context)
     return results

@@ -98,7 +98,10 @@ def _compute(results, add):
         'skipped, the messages carrying none, unless the row says otherwise: this adds '
         '`~/payload_capacity`); "only ~/torques" = no subscriber anywhere else, so a sample '
         'computes tau alone (one RNEA pass plus '
-        'friction and Jᵀh_e). `rcl_all`: every output subscribed and really published '
+        'friction and Jᵀh_e). The rows "panda, efforts in the message" send efforts, as the '
+        "latency benchmark's load and drivers do: each such sample also feeds the payload "
+        'estimator (nothing that reads the estimates is subscribed). `rcl_all`: every output '
+        'subscribed and really published '
         '(`rcl_publish`: serialization and a DDS write to no reader). `rcl`: real publishers '
         'nobody subscribes to, as deployed: `~/torques` alone is built and published. '
         f'Baselines on the same reduced model and states: "terms" = `{bare["terms"]}` '
@@ -123,7 +126,8 @@ def _compute(results, add):
     add('')
     _torques_table(c['compute'], add)
     for key, what in (('profile', "the seed's outputs subscribed"),
-                      ('profile_torques', 'only ~/torques subscribed')):
+                      ('profile_torques', 'only ~/torques subscribed'),
+                      ('profile_efforts', 'only ~/torques subscribed, efforts in the message')):
         prof = c.get(key)
         if not prof:
             continue
@@ -138,7 +142,7 @@ def _compute(results, add):
 def _torques_table(rows, add):
     pairs = []
     for every in rows:
-        if every['subscribed'] != 'seed' or every['label'] not in ('panda', 'ur5'):
+        if every['subscribed'] != 'seed':
             continue
         alone = next((r for r in rows if r['label'] == every['label']
                       and r['mode'] == every['mode'] and r['subscribed'] == 'torques'), None)

@@ -36,6 +36,8 @@ CPU_RATIO = 1.3
 #: Drops at 2 kHz <= the relay's + this fraction of the samples sent.
 DROPS_EXTRA = 0.001
 RATES = (1000.0, 2000.0)
+#: The label of the Panda's rows whose messages carry efforts (bench.cases.PANDA_EFFORTS).
+EFFORTS = 'panda, efforts in the message'
 
 
 def fmt(x, digits=1):
@@ -88,22 +90,23 @@ def _compute_targets(results, add):
                 f'outputs subscribed) | {r:.2f}× median ({fmt(row["node"]["median"])} vs '
                 f'{fmt(row["bare"]["median"], 2)} µs), {row["ratio_p99"]:.2f}× p99 | '
                 f'{verdict(r <= COMPUTE_RATIO, f"{r / COMPUTE_RATIO:.1f}× the target")} |')
-    for mode in ('stub', 'stub, 1 ms idle'):
-        for model in ('panda', 'ur5'):
-            seed = compute_row(results, model, mode)
-            alone = compute_row(results, model, mode, 'torques')
-            if seed is None or alone is None:
-                continue
-            r = alone['node']['median'] / seed['node']['median']
-            gap = f'{r / TORQUES_RATIO:.2f}× the target'
-            every = compute_row(results, model, mode, 'all')
-            also = (f'; {alone["node"]["median"] / every["node"]["median"]:.2f}× every output '
-                    f'({fmt(every["node"]["median"])} µs)' if every else '')
-            which = model + ('' if mode == 'stub' else ', 1 ms idle')
-            add(f'| per-sample compute with only ~/torques subscribed ≤ {TORQUES_RATIO}× '
-                f"all outputs subscribed ({which}, same loop) | {r:.2f}× the seed's outputs "
-                f'({fmt(alone["node"]["median"])} vs {fmt(seed["node"]["median"])} µs '
-                f'median){also} | {verdict(r <= TORQUES_RATIO, gap)} |')
+    cases = [(mode, model) for mode in ('stub', 'stub, 1 ms idle')
+             for model in ('panda', 'ur5')] + [('stub', EFFORTS)]
+    for mode, model in cases:
+        seed = compute_row(results, model, mode)
+        alone = compute_row(results, model, mode, 'torques')
+        if seed is None or alone is None:
+            continue
+        r = alone['node']['median'] / seed['node']['median']
+        gap = f'{r / TORQUES_RATIO:.2f}× the target'
+        every = compute_row(results, model, mode, 'all')
+        also = (f'; {alone["node"]["median"] / every["node"]["median"]:.2f}× every output '
+                f'({fmt(every["node"]["median"])} µs)' if every else '')
+        which = model + ('' if mode == 'stub' else ', 1 ms idle')
+        add(f'| per-sample compute with only ~/torques subscribed ≤ {TORQUES_RATIO}× '
+            f"all outputs subscribed ({which}, same loop) | {r:.2f}× the seed's outputs "
+            f'({fmt(alone["node"]["median"])} vs {fmt(seed["node"]["median"])} µs '
+            f'median){also} | {verdict(r <= TORQUES_RATIO, gap)} |')
 
 
 def _latency_targets(results, add):
@@ -199,6 +202,7 @@ def _compute_bounds(results, text):
     for mode in ('stub', 'stub, 1 ms idle'):
         for model in ('panda', 'ur5'):
             _torques_bound(results, model, mode, text)
+    _torques_bound(results, EFFORTS, 'stub', text)
 
 
 def _torques_bound(results, model, mode, text):
@@ -208,8 +212,10 @@ def _torques_bound(results, model, mode, text):
         return
     a, b = every['node']['median'], only['node']['median']
     lines = (f' {only["trace"]["lines"]} of {every["trace"]["lines"]} Python lines remain per '
-             'sample (name lookup, input checks, the finiteness check, the stamp, the '
-             'statistics);' if 'trace' in only and 'trace' in every else '')
+             'sample (name lookup, input checks, the finiteness check, the effort limits, the '
+             'stamp, the statistics' + (", and the payload estimator's feed, which every "
+                                        'sample with efforts runs' if model == EFFORTS else '')
+             + ');' if 'trace' in only and 'trace' in every else '')
     cold = ''
     if mode != 'stub':
         warm_a, warm_b = compute_row(results, model), compute_row(results, model,
@@ -277,8 +283,8 @@ def _median_bound(results, node, floor, rate):
     out += (': serving a sample after an idle CPU runs with cold caches (section 1: ~/torques '
             f'alone {_torques_median(results)} µs in process warm'
             + (f', {idle["node"]["median"]:.0f} µs after 1 ms of idle' if idle else '')
-            + '), and the one synchronous publish of ~/torques, which the relay pays too, '
-            'comes after it.')
+            + f'{_efforts_note(results)}), and the one synchronous publish of ~/torques, '
+            'which the relay pays too, comes after it.')
     cb = node.get('callback_us')
     if cb:
         out += (f' The callback takes {cb["mean"]:.0f} µs on average in the running process '
@@ -340,7 +346,7 @@ def _cpu_bound(results, node, floor, rate):
     out += (f' In process, the compute of ~/torques alone is {_torques_median(results)} µs '
             'warm' + (f' and {idle["node"]["median"]:.0f} µs after 1 ms of idle (cold caches, '
                       f'the floor rnea + friction {idle["bare"]["median"]:.0f} µs)' if idle
-                      else '') + '.')
+                      else '') + _efforts_note(results) + '.')
     prof = results['latency'].get('profile')
     if prof and prof.get('callback_calls'):
         calls = prof['callback_calls']
@@ -349,6 +355,15 @@ def _cpu_bound(results, node, floor, rate):
                 f'{1e6 * prof["publish_s"] / calls:.0f} µs of it in `rcl_publish`, which the '
                 'relay pays too; the rest is the Python and numpy work of the sample.')
     return out
+
+
+def _efforts_note(results):
+    """Say what ~/torques alone costs in process when the messages carry efforts."""
+    row = compute_row(results, EFFORTS, subscribed='torques')
+    if row is None:
+        return ''
+    return (f'; {row["node"]["median"]:.1f} µs warm when the messages carry efforts, as the '
+            'load sends them (each such sample also feeds the payload estimator)')
 
 
 def _torques_median(results):
