@@ -268,6 +268,31 @@ def _latency_bounds(results, text):
             f'{relay1k["cpu_percent"]:.0f} % on the same executor.')
 
 
+def _spread(results, rate, key):
+    """Return (text, low, high): the range of node/relay over every phase at ``rate``.
+
+    Both on the EventsExecutor, reliable; None with fewer than two of either. ``key``
+    picks the figure: 'cpu' (CPU %) or 'p50' (median latency).
+    """
+    lat = results['latency']
+    rows = [r for r in lat['phases'] + lat['executors'] + lat['qos']
+            if ok(r) and r['rate'] == rate and r['reliability'] == 'reliable']
+    value = (lambda r: r['cpu_percent']) if key == 'cpu' else (lambda r: r['latency_us']['p50'])
+    relay = [value(r) for r in rows if r['target'] == 'relay' and r['executor'] == 'events']
+    node = [value(r) for r in rows if r['target'] == 'node'
+            and r['executor'] in ('default', 'events')]
+    if len(relay) < 2 and len(node) < 2 or not relay or not node:
+        return None
+    low, high = min(node) / max(relay), max(node) / min(relay)
+    unit, digits = ('%', 1) if key == 'cpu' else ('µs', 0)
+    text = (f' Across the {len(relay)} relay (events) phases at {rate:.0f} Hz of this run '
+            '(section 2 and the executor comparison) the relay itself spans '
+            f'{min(relay):.{digits}f}–{max(relay):.{digits}f} {unit} and the node in its '
+            f'{len(node)} phases {min(node):.{digits}f}–{max(node):.{digits}f} {unit}: '
+            f'node/relay between {low:.2f}× and {high:.2f}×.')
+    return text, low, high
+
+
 def _median_bound(results, node, floor, rate):
     """Explain a median latency above the target with the CPU per sample of each rate."""
     a, b = node['latency_us'], floor['latency_us']
@@ -289,7 +314,8 @@ def _median_bound(results, node, floor, rate):
     if cb:
         out += (f' The callback takes {cb["mean"]:.0f} µs on average in the running process '
                 '(its /diagnostics, the publish included).')
-    return out
+    spread = _spread(results, rate, 'p50')
+    return out + (spread[0] if spread else '')
 
 
 def _drops_bound(results, node, floor, rate):
@@ -354,7 +380,8 @@ def _cpu_bound(results, node, floor, rate):
                 f'{1e6 * prof["callback_s"] / calls:.0f} µs per sample, '
                 f'{1e6 * prof["publish_s"] / calls:.0f} µs of it in `rcl_publish`, which the '
                 'relay pays too; the rest is the Python and numpy work of the sample.')
-    return out
+    spread = _spread(results, rate, 'cpu')
+    return out + (spread[0] if spread else '')
 
 
 def _efforts_note(results):
