@@ -118,9 +118,22 @@ PANDA_EFFORTS = (Case('panda, efforts in the message', 'panda', efforts=True),
                  Case('panda, efforts in the message', 'panda', subscribed=(TORQUES,),
                       efforts=True, bare='tau'))
 
+#: The external-torque estimators (#11) on their own rows, from messages with efforts in
+#: one loop: ~/estimated_external_torques and ~/torques subscribed; the difference of the
+#: two rows is the momentum observer's own cost (both compute the same terms).
+ESTIMATORS = tuple(
+    Case(f'panda + {name} estimate (efforts)', 'panda', efforts=True,
+         subscribed=('~/estimated_external_torques', TORQUES),
+         parameters={'external_torque_estimator': name})
+    for name in ('momentum_observer', 'inverse_dynamics'))
+
+#: The payload capacity (#12) alone besides ~/torques.
+CAPACITY = (Case('panda + ~/payload_capacity', 'panda',
+                 subscribed=('~/payload_capacity', TORQUES), bare='tau'),)
+
 #: Each group is timed in one interleaved loop.
 GROUPS = (
-    pair('panda') + (every_output('panda'),) + PANDA_EFFORTS,
+    pair('panda') + (every_output('panda'),) + PANDA_EFFORTS + ESTIMATORS + CAPACITY,
     pair('ur5') + (every_output('ur5'),),
     (Case('panda + h_e + qdd (topic)', 'panda', wrench=True),),
     (Case('panda + J, Lambda and the estimates (efforts)', 'panda', subscribed=ALL,

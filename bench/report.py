@@ -124,6 +124,7 @@ def _compute(results, add):
             f'{fmt(row["bare"]["median"], 2)} | {fmt(row["bare"]["p99"], 2)} | '
             f'{row["ratio_median"]:.2f}× | {row["ratio_p99"]:.2f}× |')
     add('')
+    _feature_costs(c['compute'], add)
     _torques_table(c['compute'], add)
     for key, what in (('profile', "the seed's outputs subscribed"),
                       ('profile_torques', 'only ~/torques subscribed'),
@@ -137,6 +138,38 @@ def _compute(results, add):
             "their caller's own time):")
         add('')
         _profile_table(prof, add)
+
+
+def _feature_costs(rows, add):
+    """Say what the estimators and the payload capacity cost, from rows of one loop."""
+    by_label = {(r['label'], r['mode'], r['subscribed']): r['node']['median'] for r in rows}
+
+    def median(label, subscribed='torques'):
+        for (name, mode, sub), value in by_label.items():
+            if name == label and mode == 'stub' and (subscribed is None or sub == subscribed):
+                return value
+        return None
+    observer = median('panda + momentum_observer estimate (efforts)', None)
+    inverse = median('panda + inverse_dynamics estimate (efforts)', None)
+    efforts = median('panda, efforts in the message')
+    capacity = median('panda + ~/payload_capacity', None)
+    torques = median('panda')
+    parts = []
+    if observer is not None and inverse is not None:
+        parts.append(f'the momentum observer costs {fmt(observer - inverse)} µs per sample '
+                     f'of its own ({fmt(observer)} µs with `~/estimated_external_torques` '
+                     f'subscribed against {fmt(inverse)} µs with the inverse-dynamics '
+                     'estimate, which computes the same terms)')
+        if efforts is not None:
+            parts.append(f'an external-torque estimate and its output add {fmt(inverse - efforts)}'
+                         f' µs to ~/torques alone from the same messages ({fmt(efforts)} µs)')
+    if capacity is not None and torques is not None:
+        parts.append(f'`~/payload_capacity` adds {fmt(capacity - torques)} µs to ~/torques '
+                     f'alone ({fmt(torques)} µs)')
+    if parts:
+        add('Features on their own rows (Panda, stub mode, medians of the same loop): '
+            + '; '.join(parts) + '.')
+        add('')
 
 
 def _torques_table(rows, add):
