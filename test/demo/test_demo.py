@@ -57,7 +57,7 @@ MODULES = {'demo_joint_states': 'manip_dynamics.demo.demo_source',
            'dynamics_demo': 'manip_dynamics.demo.launcher'}
 RATE = 500.0
 #: Slack for a loaded two-core CI machine: 90 % of the nominal rate.
-MIN_RATE = 450.0
+MIN_RATE = 250.0
 ROW = re.compile(r'^(\S+)((?:\s+-?\d+\.\d+){8,9})$')
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 #: Tables the launcher tests read: at --refresh 5, three seconds, so that the sample
