@@ -117,9 +117,7 @@ class DynamicsNode(Node):
         self.loader = served_model.DescriptionLoader()
         self.reference = ReferenceLatch()
         snapshot = self.parameters.snapshot
-        self.outputs = OutputSet(self, {'publish_jacobian': snapshot.publish_jacobian,
-                                        'publish_task_space_inertia':
-                                        snapshot.publish_task_space_inertia})
+        self.outputs = OutputSet(self, snapshot)
         self.server = SampleServer(self.outputs, self.wrench, self.reference, self.stats,
                                    self.log)
         self.server.use(served)

@@ -241,14 +241,14 @@ class OutputSet:
 
     Args:
         node: The rclpy node (publishers are created on it).
-        enabled: {parameter name: bool} of the ``enabled_by`` parameters.
+        params: The parameter snapshot (its ``enabled_by`` parameters switch outputs off).
     """
 
-    def __init__(self, node, enabled):
+    def __init__(self, node, params):
         self.publishers = {o.topic: node.create_publisher(o.msg_type, o.topic, OUTPUT_QOS)
                            for o in OUTPUTS}
         self._enabled = tuple(o for o in OUTPUTS
-                              if o.enabled_by is None or enabled.get(o.enabled_by, True))
+                              if o.enabled_by is None or getattr(params, o.enabled_by))
         self._active = None
         self._refresh_after = -math.inf
         self._previous = -math.inf
