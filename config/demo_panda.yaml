@@ -12,22 +12,22 @@
     robot_model: panda                 # example-robot-data robot name
     # --- coordinates and frames (read-only) ---
     joints: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
-    locked_joint_positions:            # joints not in `joints` are locked here [m]; default: neutral
-      panda_finger_joint1: 0.0
-      panda_finger_joint2: 0.0
+    locked_joint_positions:            # joints not in `joints` are locked here; default: neutral
+      panda_finger_joint1: 0.0         # [rad or m]
+      panda_finger_joint2: 0.0         # [rad or m]
     end_effector_frame: panda_hand     # h_e acts at this frame's origin
-    armature: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # reflected rotor inertia per joint [kg·m^2]
+    armature: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # reflected rotor inertia per joint [kg·m²]
     command_joints: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
     # --- runtime-changeable (ros2 param set) ---
-    gravity: [0.0, 0.0, -9.81]         # g0 in the base frame panda_link0 [m/s^2]
+    gravity: [0.0, 0.0, -9.81]         # g0 in the base frame panda_link0 [m/s²]
     friction:
       # F_s = half the span of the sigmoid friction identified by Gaz et al., "Dynamic
       # Identification of the Franka Emika Panda Robot With Retrieval of Feasible Parameters
       # Using Penalty-Based Optimization", IEEE RA-L 2019 (phi_1 / 2), and eps about 2 / phi_2,
       # its steepness; F_v is a small damping of the order of a harmonic drive's (that model
       # has none): plausible values for a demo, not an identification of your robot.
-      viscous: [0.2, 0.2, 0.2, 0.2, 0.1, 0.1, 0.1]  # F_v per joint, >= 0 [N·m·s/rad]
-      coulomb: [0.27, 0.44, 0.32, 0.64, 0.42, 0.15, 0.28]  # F_s per joint, >= 0 [N·m]
+      viscous: [0.2, 0.2, 0.2, 0.2, 0.1, 0.1, 0.1]  # F_v per joint, >= 0 [N·m·s/rad (N·s/m)]
+      coulomb: [0.27, 0.44, 0.32, 0.64, 0.42, 0.15, 0.28]  # F_s per joint, >= 0 [N·m (N)]
       sign_epsilon: 0.2                # sign(qd) -> tanh(qd/eps); 0 = exact sign [rad/s]
     wrench_timeout: 0.5                # a wrench older than this is dropped; 0 = never [s]
     acceleration_source: topic         # zero | topic (~/reference_acceleration) | differentiate
@@ -46,9 +46,9 @@
     joint_state_timeout: 0.5           # no joint_states for longer: warning + stale diagnostic [s]
     diagnostics_period: 1.0            # period of /diagnostics (read-only) [s]
     payload:                           # a body held by the end effector (runtime)
-      mass: 0.0                        # [kg]; 0 = none
+      mass: 0.0                        # 0 = none [kg]
       com: [0.0, 0.0, 0.0]             # CoM in the end-effector frame [m]
-      inertia: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # ixx ixy ixz iyy iyz izz about the CoM [kg·m^2]
+      inertia: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # ixx ixy ixz iyy iyz izz about the CoM [kg·m²]
     payload_estimation:
       window: 120.0                    # ~/estimate_payload fits the still samples of this last span [s]
     publish_jacobian: true             # ~/jacobian, 6 x n in base axes (read-only)

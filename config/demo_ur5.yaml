@@ -13,15 +13,15 @@
     # --- coordinates and frames (read-only) ---
     joints: [shoulder_pan_joint, shoulder_lift_joint, elbow_joint, wrist_1_joint, wrist_2_joint, wrist_3_joint]
     end_effector_frame: tool0          # h_e acts at this frame's origin (the flange)
-    armature: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # reflected rotor inertia per joint [kg·m^2]
+    armature: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # reflected rotor inertia per joint [kg·m²]
     command_joints: [shoulder_pan_joint, shoulder_lift_joint, elbow_joint, wrist_1_joint, wrist_2_joint, wrist_3_joint]
     # --- runtime-changeable (ros2 param set) ---
-    gravity: [0.0, 0.0, -9.81]         # g0 in the base frame (URDF root link 'world') [m/s^2]
+    gravity: [0.0, 0.0, -9.81]         # g0 in the base frame (URDF root link 'world') [m/s²]
     friction:
       # Of the order of UR-sized harmonic-drive joints (larger base, shoulder and elbow
       # joints, smaller wrists): plausible values for a demo, not an identification.
-      viscous: [0.5, 0.5, 0.4, 0.2, 0.2, 0.2]  # F_v per joint, >= 0 [N·m·s/rad]
-      coulomb: [2.0, 2.0, 1.5, 0.8, 0.8, 0.8]  # F_s per joint, >= 0 [N·m]
+      viscous: [0.5, 0.5, 0.4, 0.2, 0.2, 0.2]  # F_v per joint, >= 0 [N·m·s/rad (N·s/m)]
+      coulomb: [2.0, 2.0, 1.5, 0.8, 0.8, 0.8]  # F_s per joint, >= 0 [N·m (N)]
       sign_epsilon: 0.2                # sign(qd) -> tanh(qd/eps); 0 = exact sign [rad/s]
     wrench_timeout: 0.5                # a wrench older than this is dropped; 0 = never [s]
     acceleration_source: topic         # zero | topic (~/reference_acceleration) | differentiate
@@ -40,9 +40,9 @@
     joint_state_timeout: 0.5           # no joint_states for longer: warning + stale diagnostic [s]
     diagnostics_period: 1.0            # period of /diagnostics (read-only) [s]
     payload:                           # a body held by the end effector (runtime)
-      mass: 0.0                        # [kg]; 0 = none
+      mass: 0.0                        # 0 = none [kg]
       com: [0.0, 0.0, 0.0]             # CoM in the end-effector frame [m]
-      inertia: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # ixx ixy ixz iyy iyz izz about the CoM [kg·m^2]
+      inertia: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # ixx ixy ixz iyy iyz izz about the CoM [kg·m²]
     payload_estimation:
       window: 120.0                    # ~/estimate_payload fits the still samples of this last span [s]
     publish_jacobian: true             # ~/jacobian, 6 x n in base axes (read-only)

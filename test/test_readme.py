@@ -23,6 +23,7 @@ descriptors and defaults, and config/*.yaml set every one of them, field by fiel
 """
 
 import difflib
+import glob
 import os
 import re
 
@@ -202,10 +203,16 @@ def config_entries(path):
     return {n: (v, comments.get(n, '')) for n, v in flat.items()}
 
 
-@pytest.mark.parametrize('config', ['panda.yaml', 'ur5.yaml'])
+#: What a demo config may set away from the schema's default (so that every term shows).
+DEMO_CHOICES = {'acceleration_source', 'friction.sign_epsilon'}
+
+
+@pytest.mark.parametrize('config', sorted(os.path.basename(p) for p in
+                                          glob.glob(os.path.join(REPO, 'config', '*.yaml'))))
 def test_configs_match_the_schema_field_by_field(config):
     """config/*.yaml set every parameter (and only those) with a valid value, the unit the
-    schema gives in brackets, and the schema's default wherever the model does not decide."""
+    schema gives in brackets, and the schema's default wherever the model does not decide
+    (a demo config may also choose DEMO_CHOICES)."""
     entries = config_entries(os.path.join(REPO, 'config', config))
     names = {SCHEMA.spec(n).name if SCHEMA.spec(n) else n for n in entries}
     wanted = {spec.name for spec in SCHEMA.specs if not spec.is_pattern}
@@ -221,7 +228,8 @@ def test_configs_match_the_schema_field_by_field(config):
         SCHEMA.check(name, value, context)
         if spec.unit:
             assert comment.endswith(f'[{spec.unit}]'), f'{config}: {name}: unit [{spec.unit}]'
-        if not spec.is_pattern and name != 'robot_model' and \
+        chosen = DEMO_CHOICES if config.startswith('demo_') else set()
+        if not spec.is_pattern and name != 'robot_model' and name not in chosen and \
                 not validators.is_model_derived(spec):
             assert spec.typed(value) == spec.default, \
                 f'{config}: {name} = {value!r}, the schema default is {spec.default!r}'
