@@ -52,7 +52,7 @@ def generate_launch_description():
                    LaunchConfiguration('robot'), '.yaml']
     arguments = [
         DeclareLaunchArgument(
-            'robot', default_value='panda',
+            'robot', default_value='panda', choices=['panda', 'ur5'],
             description='robot of the demo: panda or ur5 (serves config/demo_<robot>.yaml)'),
         DeclareLaunchArgument(
             'namespace', default_value='', description='namespace of the three nodes'),
@@ -69,7 +69,9 @@ def generate_launch_description():
         executable='dynamics_node',
         name='dynamics_node',
         namespace=namespace,
-        parameters=[demo_config],
+        # Handed to the node itself, so that a robot without a demo config stops it with a
+        # configuration error instead of serving the defaults (see dynamics.launch.py).
+        ros_arguments=['--params-file', demo_config],
         output='screen',
     )
     source = Node(

@@ -38,7 +38,9 @@ Arguments (``ros2 launch manip_dynamics dynamics.launch.py --show-args``):
 * ``log_level`` (info): debug, info, warn, error or fatal.
 
 ``use_sim_time`` and ``use_robot_description_topic`` are given after the
-parameter file, so these arguments win over the file's values.
+parameter file, so these arguments win over the file's values. A ``robot`` or
+``params_file`` that names no file stops the node with a one-line
+``configuration error`` (it never falls back to the default robot).
 """
 
 from launch import LaunchDescription
@@ -88,16 +90,19 @@ def generate_launch_description():
         executable='dynamics_node',
         name='dynamics_node',
         namespace=LaunchConfiguration('namespace'),
-        parameters=[
-            LaunchConfiguration('params_file'),
-            {
-                'use_sim_time': ParameterValue(LaunchConfiguration('use_sim_time'),
-                                               value_type=bool),
-                'use_robot_description_topic': ParameterValue(
-                    LaunchConfiguration('use_robot_description_topic'), value_type=bool),
-            },
-        ],
-        arguments=['--ros-args', '--log-level', LaunchConfiguration('log_level')],
+        # The parameter file goes to the node itself, not through parameters=[...]:
+        # launch_ros only warns about a path that is not a file (and can drop it), and the
+        # node would then serve its defaults (the Panda) for a mistyped robot:= or params_file:=.
+        # Given --params-file, the node exits with "configuration error: params file
+        # <path>: No such file or directory" instead. It still comes before the dict
+        # below, whose values therefore win.
+        ros_arguments=['--params-file', LaunchConfiguration('params_file'),
+                       '--log-level', LaunchConfiguration('log_level')],
+        parameters=[{
+            'use_sim_time': ParameterValue(LaunchConfiguration('use_sim_time'), value_type=bool),
+            'use_robot_description_topic': ParameterValue(
+                LaunchConfiguration('use_robot_description_topic'), value_type=bool),
+        }],
         output='screen',
     )
     return LaunchDescription(arguments + [node])

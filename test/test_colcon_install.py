@@ -251,10 +251,38 @@ def test_installed_launch_files_name_what_is_installed(built, tmp_path, name, ov
     for node in nodes:
         assert node.path.startswith(prefix + os.sep)
         assert os.path.isfile(node.path) and os.access(node.path, os.X_OK), node.path
-        for path in node.parameter_files:
+        for path in params_files(node.argv):
             assert os.path.isfile(path), f'{name} {overrides}: {path} is not installed'
         namespace = overrides.get('namespace', '')
         assert node.full_name == f'/{namespace}/{node.name}'.replace('//', '/')
+
+
+def params_files(argv):
+    """Return the --params-file paths of a command line, in rcl's order."""
+    return [argv[i + 1] for i, word in enumerate(argv) if word == '--params-file']
+
+
+def test_launch_with_a_robot_without_config_stops_the_node(built, tmp_path):
+    """robot:=<no such config> stops dynamics_node with a configuration error naming the file.
+
+    launch_ros drops a parameters=[...] path that is not a file with a warning;
+    the launch file hands the config to the node itself, so a typo cannot start
+    the node on its defaults (the Panda).
+    """
+    install = str(built / 'install')
+    prefix = os.path.join(install, PACKAGE)
+    description = launch_model.load_launch_file(
+        os.path.join(prefix, 'share', PACKAGE, 'launch', 'dynamics.launch.py'))
+    _, nodes = launch_model.resolve(description, {PACKAGE: prefix}, {'robot': 'ur10'},
+                                    str(tmp_path))
+    missing = os.path.join(prefix, 'share', PACKAGE, 'config', 'ur10.yaml')
+    assert params_files(nodes[0].argv)[0] == missing
+    done = subprocess.run(nodes[0].argv, env=sourced_environment(install), cwd=tmp_path,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert f'configuration error: params file {missing}: No such file or directory' in \
+        done.stderr, done.stderr
+    assert 'serving' not in done.stdout + done.stderr
 
 
 def modified_panda_urdf():

@@ -173,37 +173,44 @@ def test_readme_shows_the_launch_commands():
         assert executable in scripts, f'README runs {executable}: not a console script'
 
 
+def params_files(node):
+    """Return the --params-file paths of a resolved node's command line, in rcl's order."""
+    return [node.argv[i + 1] for i, word in enumerate(node.argv) if word == '--params-file']
+
+
 def test_dynamics_launch_defaults():
     """Defaults: the installed dynamics_node as /dynamics_node on share/.../config/panda.yaml."""
     node = resolve('dynamics.launch.py')['dynamics_node']
     assert (node.package, node.executable, node.namespace) == (PACKAGE, 'dynamics_node', '/')
     assert node.executable in console_scripts()
     assert node.path == f'{PREFIX}/lib/{PACKAGE}/dynamics_node'
-    assert node.parameter_files[0] == f'{PREFIX}/share/{PACKAGE}/config/panda.yaml'
-    with open(node.parameter_files[1], encoding='utf-8') as stream:
+    config = f'{PREFIX}/share/{PACKAGE}/config/panda.yaml'
+    # The config reaches the node as its own --params-file (never dropped by launch_ros),
+    # before the launch arguments' file, whose values win.
+    assert params_files(node) == [config] + node.parameter_files
+    with open(node.parameter_files[0], encoding='utf-8') as stream:
         assert yaml.safe_load(stream) == {'/dynamics_node': {'ros__parameters': {
             'use_sim_time': False, 'use_robot_description_topic': False}}}
-    assert node.argv[1:4] == ['--ros-args', '--log-level', 'info']
-    assert node.argv[4:] == ['--ros-args', '-r', '__node:=dynamics_node', '-r', '__ns:=/',
-                             '--params-file', node.parameter_files[0],
-                             '--params-file', node.parameter_files[1]]
+    assert node.argv[1:6] == ['--ros-args', '--params-file', config, '--log-level', 'info']
+    assert node.argv[6:] == ['--ros-args', '-r', '__node:=dynamics_node', '-r', '__ns:=/',
+                             '--params-file', node.parameter_files[0]]
     assert node.action.options['output'] == 'screen'
 
 
 def test_dynamics_launch_arguments_reach_the_node():
     """robot, params_file, namespace, the two booleans and log_level each reach the node."""
     node = resolve('dynamics.launch.py', robot='ur5', namespace='left')['dynamics_node']
-    assert node.parameter_files[0] == f'{PREFIX}/share/{PACKAGE}/config/ur5.yaml'
+    assert params_files(node)[0] == f'{PREFIX}/share/{PACKAGE}/config/ur5.yaml'
     assert node.full_name == '/left/dynamics_node'
     assert ['-r', '__ns:=/left'] == node.argv[node.argv.index('__ns:=/left') - 1:][:2]
     node = resolve('dynamics.launch.py', robot='ur5', params_file='/my/robot.yaml',
                    use_sim_time='true', use_robot_description_topic='True',
                    log_level='debug')['dynamics_node']
-    assert node.parameter_files[0] == '/my/robot.yaml', 'params_file must win over robot'
-    with open(node.parameter_files[1], encoding='utf-8') as stream:
+    assert params_files(node)[0] == '/my/robot.yaml', 'params_file must win over robot'
+    with open(params_files(node)[1], encoding='utf-8') as stream:
         assert yaml.safe_load(stream)['/dynamics_node']['ros__parameters'] == {
             'use_sim_time': True, 'use_robot_description_topic': True}
-    assert node.argv[1:4] == ['--ros-args', '--log-level', 'debug']
+    assert node.argv[4:6] == ['--log-level', 'debug']
     # Typed as bool: a word that is not one fails at launch instead of reaching the node.
     with pytest.raises(TypeError, match='not a bool'):
         resolve('dynamics.launch.py', use_sim_time='maybe')
@@ -222,7 +229,7 @@ def test_demo_launch_wiring():
         assert node.namespace == '/right'
         assert node.action.options['output'] == 'screen'
     node = nodes['dynamics_node']
-    assert node.parameter_files == [f'{PREFIX}/share/{PACKAGE}/config/demo_ur5.yaml']
+    assert params_files(node) == [f'{PREFIX}/share/{PACKAGE}/config/demo_ur5.yaml']
     with open(os.path.join(REPO, 'config', 'demo_ur5.yaml'), encoding='utf-8') as stream:
         config = yaml.safe_load(stream)
     assert config['/**/dynamics_node']['ros__parameters']['acceleration_source'] == 'topic'
@@ -239,8 +246,10 @@ def test_demo_launch_wiring():
 
     nodes = resolve('demo.launch.py', live_view='false')
     assert set(nodes) == {'dynamics_node', 'demo_joint_states'}
-    assert nodes['dynamics_node'].parameter_files == [
+    assert params_files(nodes['dynamics_node']) == [
         f'{PREFIX}/share/{PACKAGE}/config/demo_panda.yaml']
+    with pytest.raises(ValueError, match='not one of'):
+        resolve('demo.launch.py', robot='ur10')
 
 
 def test_stand_ins_refuse_what_jazzy_refuses():
