@@ -29,6 +29,7 @@ from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterNotDeclaredException
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 
@@ -278,6 +279,15 @@ class ParameterManager:
         self._on_change(self.snapshot, changed)
 
 
+def _has_value(node, name):
+    """Say whether the declared parameter ``name`` has a value (is not uninitialized)."""
+    try:
+        node.get_parameter(name)
+    except ParameterUninitializedException:
+        return False
+    return True
+
+
 def _same(a, b):
     """Say whether two parameter values are equal (arrays compare element by element)."""
     if isinstance(a, (list, tuple)) or hasattr(a, 'tolist'):
@@ -294,18 +304,47 @@ class AtomicParameterService(ParameterService):
     every result carries the reason. A read-only parameter given with its current
     value is not a change (``ros2 param load`` of a dump or of the node's own
     config file sends every parameter), and a malformed value (an unknown
-    ParameterValue type) is refused with a reason instead of ending the node.
+    ParameterValue type) is refused with a reason instead of ending the node;
+    set_parameters_atomically follows the same rules.
+
+    list_parameters names only the parameters that have a value. The per-model
+    ones (``joints``, ``friction.*``, ...) have none until a model from the
+    robot_description topic arrives; rclpy's get_parameters answers nothing at
+    all for a request that names one of them, so ``ros2 param dump`` of a node
+    still waiting for its model would print an empty mapping (and a restart
+    from it would not wait for the topic).
     """
 
     def _set_parameters_callback(self, request, response):
+        result = self._apply(request.parameters)
+        response.results = [result for _ in request.parameters]
+        return response
+
+    def _set_parameters_atomically_callback(self, request, response):
+        response.result = self._apply(request.parameters)
+        return response
+
+    def _list_parameters_callback(self, request, response):
+        response = super()._list_parameters_callback(request, response)
+        node = self._get_node()
+        names = [name for name in response.result.names if _has_value(node, name)]
+        prefixes = []
+        for name in names:
+            prefix = name.rpartition('.')[0]
+            if prefix and prefix not in prefixes:
+                prefixes.append(prefix)
+        response.result.names = names
+        response.result.prefixes = prefixes
+        return response
+
+    def _apply(self, messages):
+        """Apply rcl_interfaces/Parameter messages all or nothing; return one result."""
         node = self._get_node()
         try:
-            params = [Parameter.from_parameter_msg(p) for p in request.parameters]
+            params = [Parameter.from_parameter_msg(p) for p in messages]
         except (ValueError, TypeError, AttributeError) as err:
-            reason = f'nothing in this request was applied: malformed parameter value ({err})'
-            response.results = [SetParametersResult(successful=False, reason=reason)
-                                for _ in request.parameters]
-            return response
+            return SetParametersResult(successful=False, reason='nothing in this request was '
+                                       f'applied: malformed parameter value ({err})')
         changes = [p for p in params if not self._unchanged_read_only(node, p)]
         result = SetParametersResult(successful=True)
         if changes:
@@ -313,17 +352,17 @@ class AtomicParameterService(ParameterService):
                 result = node.set_parameters_atomically(changes)
             except ParameterNotDeclaredException as err:
                 result = SetParametersResult(successful=False, reason=str(err))
-        for _ in params:
-            response.results.append(SetParametersResult(
-                successful=result.successful,
-                reason=result.reason if result.successful else
-                f'nothing in this request was applied: {result.reason}'))
-        return response
+        if not result.successful:
+            result = SetParametersResult(
+                successful=False, reason=f'nothing in this request was applied: {result.reason}')
+        return result
 
     @staticmethod
     def _unchanged_read_only(node, param):
         """Say whether ``param`` sets a read-only parameter to the value it has."""
         if node.has_parameter(param.name):
+            if not _has_value(node, param.name):
+                return False
             descriptor = node.describe_parameter(param.name)
             current = node.get_parameter(param.name)
             return descriptor.read_only and current.type_ == param.type_ and \

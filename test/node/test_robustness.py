@@ -31,7 +31,9 @@ import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterValue
 from rcl_interfaces.srv import GetParameters
+from rcl_interfaces.srv import ListParameters
 from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
@@ -56,6 +58,7 @@ from manip_dynamics.node.outputs import OUTPUTS
 from ros_harness import joint_state
 from ros_harness import node_command
 from ros_harness import NodeProcess
+from ros_harness import parameter_value
 from ros_harness import Probe
 from ros_harness import REPO
 from ros_harness import run_to_exit
@@ -207,11 +210,65 @@ def test_4_a_malformed_parameter_value_is_refused_and_the_node_keeps_serving():
         results = session.call(client, request).results
         assert len(results) == 1 and not results[0].successful
         assert 'malformed' in results[0].reason, results[0].reason
+        # The other standard service takes the same requests, by the same rules.
+        atomic = session.service(SetParametersAtomically, 'set_parameters_atomically')
+        result = session.call(atomic, SetParametersAtomically.Request(parameters=[
+            ParameterMsg(name='wrench_timeout', value=ParameterValue(type=42))])).result
+        assert not result.successful and 'malformed' in result.reason, result.reason
         session.publish_until_output(joint_state(PANDA, np.zeros(7)))
         assert session.node.alive()
         assert session.set_parameters(wrench_timeout=2.0)[0].successful
+        unchanged_read_only = ParameterMsg(name='robot_model', value=parameter_value('panda'))
+        result = session.call(atomic, SetParametersAtomically.Request(parameters=[
+            unchanged_read_only,
+            ParameterMsg(name='wrench_timeout', value=parameter_value(3.0))])).result
+        assert result.successful, result.reason
+        assert session.get_parameters('wrench_timeout') == [3.0]
+        result = session.call(atomic, SetParametersAtomically.Request(parameters=[
+            ParameterMsg(name='wrench_timeout', value=parameter_value(4.0)),
+            ParameterMsg(name='joint_state_timeout', value=parameter_value(-1.0))])).result
+        assert not result.successful and 'nothing in this request' in result.reason
+        assert session.get_parameters('wrench_timeout') == [3.0]
     finally:
         assert session.close() == 0, session.node.output()
+
+
+def dump(session):
+    """Return what ros2 param dump prints, as {name: value}: list, then get every name."""
+    client = session.service(ListParameters, 'list_parameters')
+    names = list(session.call(client, ListParameters.Request()).result.names)
+    values = session.get_parameters(*names)
+    assert len(values) == len(names), 'get_parameters answered nothing for some name'
+    return dict(zip(names, values))
+
+
+def test_10_a_dump_before_the_model_arrives_restarts_waiting_for_it(tmp_path):
+    """While waiting for robot_description, the dump has every value (not an empty one).
+
+    The per-model parameters (joints, friction.*, ...) have no value yet; listed,
+    they made rclpy's get_parameters answer nothing, so ros2 param dump printed an
+    empty mapping and a restart from it served the default Panda.
+    """
+    session = Session({'use_robot_description_topic': True, 'wrench_timeout': 0.7},
+                      namespace='early_dump')
+    try:
+        session.probe.spin_until(lambda: 'waiting for the robot_description topic' in
+                                 session.node.output(), 20.0, 'waiting', session.node)
+        values = dump(session)
+        assert values['use_robot_description_topic'] is True and values['wrench_timeout'] == 0.7
+        assert 'joints' not in values, 'a parameter without a value is listed'
+    finally:
+        assert session.close() == 0, session.node.output()
+    params_file = tmp_path / 'dump.yaml'
+    params_file.write_text(yaml.safe_dump({'/early_dump/dynamics_node': {
+        'ros__parameters': values}}))
+    restarted = Session(None, namespace='early_dump', params_file=str(params_file))
+    try:
+        restarted.probe.spin_until(lambda: 'waiting for the robot_description topic' in
+                                   restarted.node.output(), 20.0, 'waiting', restarted.node)
+        assert 'serving' not in restarted.node.output(), restarted.node.output()
+    finally:
+        assert restarted.close() == 0, restarted.node.output()
 
 
 def config_parameters(path):
