@@ -140,7 +140,9 @@ class ContactDetector:
         if np.shape(tau_ext) != (self.n,):
             raise DimensionError('tau_ext', np.shape(tau_ext), (self.n,))
         a = np.abs(tau_ext, out=self._abs)
-        if not math.isfinite(float(a.sum())):
+        # The largest |tau_ext,i| is finite exactly when every entry is (NaN propagates);
+        # a sum would overflow for finite entries near the largest double.
+        if not math.isfinite(float(a.max())):
             raise NonFiniteError('tau_ext', int(np.flatnonzero(~np.isfinite(a))[0]),
                                  self.names)
         f = None

@@ -187,13 +187,16 @@ class ExternalEstimate:
                     result = sample.wrench
                     force = result.wrench[:3] if result.ok else None
                 sample.in_contact = detector.update(tau_ext, force, t)
-        except DynamicsError as err:
+        except Exception as err:  # noqa: B902 - the estimate is optional: whatever fails in
+            # it (a DynamicsError as a rule) skips it for this sample; ~/torques is served
             sample.tau_ext = None
             self.failures += 1
             if self.use_observer:
                 self.observer.reset('error')
+            text = str(err) if isinstance(err, DynamicsError) else \
+                f'{type(err).__name__}: {err}'
             log.warning('external_estimate', f'external-torque estimate skipped for this '
-                        f'sample ({self.failures} so far): {err}')
+                        f'sample ({self.failures} so far): {text}')
             return
         self.samples += 1
         self._t = t

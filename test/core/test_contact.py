@@ -176,3 +176,12 @@ def test_wrong_length_or_non_finite_input_raises_and_keeps_the_state():
     with pytest.raises(DimensionError):
         ContactDetector([1.0, 1.0], names=('a', 'b', 'c'))
     assert not detector.in_contact and detector.onset_count == 0
+
+
+def test_the_largest_finite_torques_are_judged_not_refused():
+    """Entries near the largest double are finite: |a| + |b| overflows, the check must not."""
+    detector = ContactDetector([1.0, 1.0, 1.0], names=('a', 'b', 'c'))
+    assert detector.update(np.array([1e308, -1e308, 0.0]))
+    assert detector.onset_joints == (0, 1)
+    with pytest.raises(NonFiniteError, match=r'index 2 \(c\)'):
+        detector.update(np.array([1e308, -1e308, math.inf]))

@@ -177,6 +177,28 @@ def test_3_huge_finite_efforts_never_publish_nan_or_inf(context):
         node.close()
 
 
+@pytest.mark.parametrize('estimator', ['inverse_dynamics', 'momentum_observer'])
+def test_3_huge_efforts_of_mixed_sign_with_contact_detection_are_served(context, estimator):
+    """[1e308, -1e308, ...] with contact thresholds: ~/torques served, nothing non-finite.
+
+    Each |tau_ext,i| is finite but their sum is not: the contact check once indexed an
+    empty list of bad entries and the whole sample was rejected.
+    """
+    node = InProcessNode(context, subscribed=EXTRAS, robot_model='panda',
+                         external_torque_estimator=estimator,
+                         contact__torque_thresholds=[5.0] * 7)
+    try:
+        for k, effort in enumerate(([1e308, -1e308] * 3 + [0.0], [9e307, -9e307] * 3 + [0.0])):
+            out = node.sample(state(PANDA, np.full(7, 0.2), np.full(7, 0.1),
+                                    np.array(effort), (k, 0)))
+            assert '~/torques' in out, 'the sample was rejected'
+            bad = [t for t, m in out.items() if not all_finite(m)]
+            assert not bad, f'non-finite values published on {bad}'
+        assert node.node.stats.rejected_total == 0
+    finally:
+        node.close()
+
+
 def test_6_an_expired_wrench_does_not_come_back(context):
     """A wrench older than wrench_timeout stays expired when the timeout is set to 0."""
     node = InProcessNode(context, subscribed=['~/external_torques'], robot_model='panda',
