@@ -177,4 +177,6 @@ class JointCoordinates:
 
     def cols_out(self, X):
         """Return a matrix whose columns follow Pinocchio's v order with the caller's columns."""
+        if X.ndim == 1:  # eigenpy hands a k x 1 matrix (one joint) back as a vector
+            X = X.reshape(-1, 1)
         return X if self.identity else X[:, self.perm]

@@ -173,3 +173,15 @@ def test_every_term_name_is_some_output_of_a_plan():
         assert any(getattr(plan, f) for f in flags), name
     for a, b in itertools.combinations(set(TERM_NAMES) - {'external'}, 2):
         assert TermPlan({a}) != TermPlan({b})
+
+
+def test_one_joint_matrices_keep_their_shapes():
+    """One joint: J is 6 x 1 (eigenpy returns a 6 x 1 matrix as a vector), B and C 1 x 1."""
+    model = DynamicsModel.from_robot_name('panda', joints=['panda_joint1'])
+    q = np.array([0.4])
+    assert model.jacobian(q).shape == (6, 1)
+    terms = model.compute(q, np.array([0.3]), h_e=np.array([0.0, 5.0, 0.0, 0.0, 0.0, 0.0]))
+    assert terms.B.shape == (1, 1) and terms.C.shape == (1, 1)
+    # J^T h_e with the 6 x 1 Jacobian: the force along y at the hand turns joint 1.
+    assert_allclose(terms.external, model.jacobian(q).T @ [0.0, 5.0, 0.0, 0.0, 0.0, 0.0],
+                    atol=1e-12)

@@ -129,6 +129,30 @@ def test_1_an_optional_output_that_cannot_be_computed_never_stops_torques(contex
         node.close()
 
 
+def test_1_one_joint_outputs_that_exist_are_published(context):
+    """1-DoF: the 6 x 1 Jacobian and an observable wrench direction are published.
+
+    eigenpy hands a 6 x 1 matrix back as a vector of 6; ~/jacobian and the wrench
+    estimate then failed for every sample although both exist.
+    """
+    node = InProcessNode(context, subscribed=EXTRAS, robot_model='panda',
+                         joints=['panda_joint1'], wrench_estimate_directions=['force.y'])
+    model = DynamicsModel.from_robot_name('panda', joints=['panda_joint1'])
+    try:
+        out = node.sample(state(['panda_joint1'], [0.0], [0.0], [1.5], (1, 0)))
+        assert out['~/jacobian'].layout.dim[1].size == 1
+        np.testing.assert_allclose(np.reshape(out['~/jacobian'].data, (6, 1)),
+                                   model.jacobian([0.0]), atol=1e-12)
+        assert '~/estimated_wrench' in out, node.node.stats.skipped
+        J = model.jacobian([0.0])
+        assert abs(J[1, 0]) > 0.05  # force.y at the hand turns joint 1
+        # Lambda needs rank 6; a mass at the hand does not load joint 1 (vertical axis).
+        assert set(node.node.stats.skipped) == {'~/task_space_inertia', '~/payload_capacity'}, \
+            node.node.stats.skipped
+    finally:
+        node.close()
+
+
 def test_1_a_fill_that_raises_is_skipped_and_counted(context):
     """Whatever an optional output raises, the others and ~/torques are published."""
     node = InProcessNode(context, subscribed=['~/jacobian', '~/gravity_torques'],
