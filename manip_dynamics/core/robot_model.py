@@ -206,8 +206,7 @@ def build_model(urdf, source='robot_description'):
         ModelLoadError: the URDF does not parse or fails a check.
     """
     check_urdf_text(urdf, source)
-    parse_urdf_tree(urdf, source, MAX_JOINTS)
-    return _build(urdf, source)
+    return _build(parse_urdf_tree(urdf, source, MAX_JOINTS).model_xml(), source)
 
 
 def _build(urdf, source):
@@ -338,7 +337,7 @@ def load_robot(urdf: str, source: str = 'robot_description', joints=None,
     """
     check_urdf_text(urdf, source)
     tree = parse_urdf_tree(urdf, source, MAX_JOINTS)
-    full = _build(urdf, source)
+    full = _build(tree.model_xml(), source)
     if joints is None or len(joints) == 0:
         joints, _ = tree.arm_chain()
         if not joints:

@@ -100,6 +100,22 @@ class UrdfTree:
         for name, info in joints.items():
             self.children.setdefault(info['parent'], []).append((name, info))
         self._moves = {}
+        #: The parsed <robot> element (set by :func:`parse_urdf_tree`).
+        self.element = None
+
+    def model_xml(self):
+        """Return the URDF as Pinocchio's model builder needs it: without link geometry.
+
+        ``<visual>`` and ``<collision>`` are dropped: the kinematic and inertial model
+        does not read them, and in a description with many meshes or shapes they are
+        most of the text (a 10 MB URDF of shapes took Pinocchio 0.5 s in one call that
+        holds the GIL, stalling the node's executor thread; without them, milliseconds).
+        """
+        element = self.element
+        for link in element.findall('link'):
+            if any(child.tag in GEOMETRY_TAGS for child in link):
+                link[:] = [child for child in link if child.tag not in GEOMETRY_TAGS]
+        return ElementTree.tostring(element, encoding='unicode')
 
     def is_coordinate(self, name):
         """Say whether a joint is movable and not a mimic joint."""
@@ -321,6 +337,23 @@ def _unique_name(element, kind, seen, source):
     return name
 
 
+#: Characters handed to the XML parser at a time (a few ms of parsing each): a large
+#: URDF parsed off the executor thread then gives the GIL back to it between chunks,
+#: where one call for the whole text would hold it for the whole parse.
+PARSE_CHUNK = 1 << 16
+
+#: Link elements that only rendering and collision checking read; the dynamic model
+#: does not depend on them (see :meth:`UrdfTree.model_xml`).
+GEOMETRY_TAGS = ('visual', 'collision')
+
+
+def _parse_xml(urdf):
+    parser = ElementTree.XMLParser()
+    for start in range(0, len(urdf), PARSE_CHUNK):
+        parser.feed(urdf[start:start + PARSE_CHUNK])
+    return parser.close()
+
+
 def parse_urdf_tree(urdf, source='robot_description', max_joints=None):
     """Parse and check the link/joint tree of a URDF string.
 
@@ -338,7 +371,7 @@ def parse_urdf_tree(urdf, source='robot_description', max_joints=None):
         ModelTooLargeError: more than ``max_joints`` joints.
     """
     try:
-        root = ElementTree.fromstring(urdf)
+        root = _parse_xml(urdf)
     except ElementTree.ParseError as err:
         raise ModelLoadError(source, f'not valid XML: {err}') from err
     if root.tag != 'robot':
@@ -403,6 +436,7 @@ def parse_urdf_tree(urdf, source='robot_description', max_joints=None):
         raise ModelLoadError(source, 'URDF must be one tree with one root link (a link that '
                              f"is no joint's child), found {found}")
     tree = UrdfTree(roots[0], masses, joints, bad_inertias)
+    tree.element = root
     reached = set(tree.subtree_links(roots[0]))
     if len(reached) != len(masses):
         loose = [link for link in masses if link not in reached]

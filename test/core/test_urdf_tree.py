@@ -284,3 +284,61 @@ def test_coordinates_beyond_the_limit_are_refused_before_allocating():
         f'coordinates (joints), more than the limit of {limit} '
         '(manip_dynamics.core.robot_model.MAX_COORDINATES)'), message
     assert DynamicsModel.from_urdf(chain(limit)).n == limit
+
+
+def geometry_heavy_panda(links=40, shapes=60):
+    """Return the Panda's URDF with fixed links of many box visuals and collisions."""
+    text = robot_model.urdf_from_file(robot_model.urdf_path_from_robot_name('panda'))
+    shape = '<geometry><box size="0.01 0.01 0.01"/></geometry>'
+    pads = ''.join(
+        f'<link name="pad{i}"><inertial><mass value="0.01"/><inertia ixx="1e-6" ixy="0" '
+        f'ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>'
+        + f'<visual>{shape}</visual><collision>{shape}</collision>' * shapes + '</link>'
+        f'<joint name="padj{i}" type="fixed"><parent link="panda_link{i % 7}"/>'
+        f'<child link="pad{i}"/><origin xyz="0 0.01 0"/></joint>' for i in range(links))
+    return text.replace('</robot>', pads + '</robot>')
+
+
+def test_pinocchio_builds_from_the_urdf_without_geometry(monkeypatch):
+    """The model is built from the URDF without <visual>/<collision>, and is the same model.
+
+    A 10 MB description of shapes held the GIL in Pinocchio for 0.5 s (the node's
+    executor stalled although the load runs on a thread of its own); the parse is
+    fed in chunks for the same reason.
+    """
+    import numpy as np
+    import pinocchio as pin
+    from xml.etree import ElementTree
+
+    from manip_dynamics.core import urdf_tree
+
+    text = geometry_heavy_panda()
+    built = []
+    real_build = pin.buildModelFromXML
+    monkeypatch.setattr(robot_model.pin, 'buildModelFromXML',
+                        lambda xml: built.append(xml) or real_build(xml))
+    feeds = []
+    real_parser = ElementTree.XMLParser
+
+    class CountingParser(real_parser):
+        def feed(self, data):
+            feeds.append(len(data))
+            return super().feed(data)
+    monkeypatch.setattr(urdf_tree.ElementTree, 'XMLParser', CountingParser)
+    model = DynamicsModel.from_urdf(text, joints=[f'panda_joint{i}' for i in range(1, 8)])
+    assert len(built) == 1 and '<visual' not in built[0] and '<collision' not in built[0]
+    assert max(feeds) <= urdf_tree.PARSE_CHUNK and sum(feeds) == len(text)
+    assert len(feeds) >= len(text) // urdf_tree.PARSE_CHUNK
+    # The same model as Pinocchio builds from the whole text (the pads' masses included,
+    # the fingers at their neutral positions as the node locks them).
+    monkeypatch.undo()
+    full = real_build(text)
+    assert full.nframes == real_build(built[0]).nframes
+    q = np.linspace(-1.0, 1.0, 7)
+    qp = pin.neutral(full)
+    qp[:7] = q
+    whole = full.createData()
+    terms = model.compute(q)
+    np.testing.assert_allclose(terms.g, pin.computeGeneralizedGravity(full, whole, qp)[:7],
+                               atol=1e-9)
+    np.testing.assert_allclose(terms.B, pin.crba(full, whole, qp)[:7, :7], atol=1e-9)
