@@ -151,6 +151,19 @@ class DynamicsModel:
         return self._ee_frame
 
     @property
+    def joints_not_moving_end_effector(self) -> tuple:
+        """The joints (in joint order) on no path from the base to the end effector.
+
+        Their Jacobian columns are zero at every q: a wrench or payload at the end
+        effector loads none of them, and the estimated wrench sees nothing of theirs.
+        Empty for one chain; for joints on several branches (two arms) the joints
+        off the end effector's branch.
+        """
+        pm = self._model
+        supports = set(pm.supports[pm.frames[self._ee_frame].parentJoint])
+        return tuple(name for name in self._joints if pm.getJointId(name) not in supports)
+
+    @property
     def base_aligned_frames(self) -> frozenset:
         """Ids of the frames fixed to the base with the base's orientation."""
         return self.frames.base_aligned

@@ -62,9 +62,12 @@ def mimic_positions(tree, joints, positions, given):
             continue
         relation = f'q_{name} = {mimic.multiplier:g} * q_{mimic.master} + {mimic.offset:g}'
         if name in joints:
+            follow = f"(it then follows '{mimic.master}')" if mimic.master not in joints else (
+                f"and, since a mimic joint cannot follow a moving coordinate, '{mimic.master}' "
+                f"too (both are then locked), or delete the <mimic> of '{name}' to serve both")
             raise MimicJointError(name, mimic.master, joints, (
                 f"joint '{name}' is a mimic joint ({relation}), not an independent "
-                f"coordinate: leave it out of joints (it then follows '{mimic.master}')"))
+                f'coordinate: leave it out of joints {follow}'))
         if mimic.master in joints:
             raise MimicJointError(name, mimic.master, joints, (
                 f"joint '{name}' mimics '{mimic.master}' ({relation}), which is in joints: "

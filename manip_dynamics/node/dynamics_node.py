@@ -203,6 +203,13 @@ class DynamicsNode(Node):
             f'serving {model.n} joints of {model.source} '
             f'[{", ".join(model.joint_names)}]; base frame {model.base_frame}, '
             f'end effector {model.end_effector_frame}')
+        unmoved = model.joints_not_moving_end_effector
+        if unmoved:
+            self.get_logger().warning(
+                f'joints {list(unmoved)} do not move end_effector_frame '
+                f"'{model.end_effector_frame}' (another branch of the robot): a wrench, the "
+                'payload and the estimated wrench at it involve none of them; set '
+                'end_effector_frame, or run one dynamics_node per arm')
 
     # -- callbacks ------------------------------------------------------------------------
 

@@ -17,7 +17,8 @@
 Importing rclpy, Pinocchio and numpy takes about half a second; a SIGINT or SIGTERM in
 that time would end the process with a KeyboardInterrupt traceback or by the signal
 (exit -2 / -15). This module imports nothing heavy: it installs handlers that end the
-process with exit code 0, then imports the node.
+process with exit code 0, then imports the node. Once a stop is under way, further
+signals are ignored, so a second Ctrl-C cannot turn the clean stop into exit -2.
 """
 
 import signal
@@ -25,7 +26,17 @@ import sys
 
 
 def _stop(signum, frame):
+    # Ignore the signals from here on: the interpreter restores the default action of
+    # every signal with a Python handler when it finalizes, and a second Ctrl-C in that
+    # time would end the process by the signal (exit -2). An ignored one stays ignored.
+    ignore_signals()
     raise SystemExit(0)
+
+
+def ignore_signals():
+    """Ignore SIGINT and SIGTERM (a stop is under way: a second one must not end it)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
 
 
 def dynamics_node():

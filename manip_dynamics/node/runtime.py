@@ -136,8 +136,11 @@ def run_node(argv, make_node, run=rclpy.spin, name='node'):
         if rclpy.ok():
             raise
     finally:
-        # A second Ctrl-C must not interrupt the clean-up.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        # A second Ctrl-C (or a SIGTERM) must not interrupt the clean-up, nor end the
+        # process by the signal while the interpreter finalizes (it restores the default
+        # action of handled signals then, but leaves ignored ones ignored).
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -221,8 +221,9 @@ class DescriptionLoader:
     0.7 s) would otherwise stall serving; the thread lets the executor run between the
     loader's steps, which are short because the XML is parsed in chunks and Pinocchio
     builds from the text without geometry (measured on such a URDF: the executor
-    thread waited at most about 50 ms for the GIL, against 0.5 s before). The node takes the results with :meth:`results` from one of its own
-    callbacks and swaps the model there, between two samples. Only the newest waiting
+    thread waited at most about 50 ms for the GIL, against 0.5 s before). The node
+    takes the results with :meth:`results` from one of its own callbacks and swaps
+    the model there, between two samples. Only the newest waiting
     description is kept: one that arrives while another loads replaces an older waiting
     one.
     """

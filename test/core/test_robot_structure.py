@@ -205,6 +205,12 @@ def test_mimic_joint_as_a_coordinate_is_refused():
     assert str(info.value).startswith(
         "joints: joint 'j2' is a mimic joint (q_j2 = 0.5 * q_j1 + 0.1), not an independent "
         'coordinate'), str(info.value)
+    assert "(it then follows 'j1')" in str(info.value)
+    # With its master chosen too, leaving the mimic joint out would only meet the other
+    # refusal: the advice says so.
+    with pytest.raises(MimicJointError) as info:
+        DynamicsModel.from_urdf(mimic_arm(), joints=['j0', 'j1', 'j2'])
+    assert 'follows' not in str(info.value) and "'j1' too" in str(info.value), str(info.value)
 
 
 def test_panda_fingers_open_together():
@@ -338,6 +344,10 @@ def test_two_arms_default_to_the_branch_listed_last(first, second, tip):
     J = model.jacobian(q)
     assert_allclose(J[:, :7], np.zeros((6, 7)), 0.0, 'the first arm does not move the tip')
     assert_allclose(J[:, 7:], reference_jacobian('baxter', second, tip, q[7:]), 1e-10, 'J')
+    # Named, so that the node can say so (its columns are zero at every q).
+    assert model.joints_not_moving_end_effector == tuple(first)
+    assert DynamicsModel.from_robot_name(
+        'baxter', joints=list(second)).joints_not_moving_end_effector == ()
 
 
 def test_two_arms_with_an_end_effector_on_the_first():
@@ -348,6 +358,7 @@ def test_two_arms_with_an_end_effector_on_the_first():
     q = np.random.default_rng(7).uniform(-1.0, 1.0, 14)
     J = model.jacobian(q)
     assert_allclose(J[:, 7:], np.zeros((6, 7)), 0.0, 'the right arm does not move the left hand')
+    assert model.joints_not_moving_end_effector == tuple(BAXTER_RIGHT)
     assert_allclose(J[:, :7], reference_jacobian('baxter', BAXTER_LEFT,
                                                  'left_gripper_base_link', q[:7]),
                     1e-10, 'left arm J')

@@ -710,3 +710,57 @@ def test_19_a_signal_at_any_moment_of_the_start_is_a_clean_stop(sig, since, afte
         raise AssertionError(f'still running 10 s after {sig!r} at {after} s:\n{output}')
     assert proc.returncode == 0, f'exit {proc.returncode} after {sig!r} at {after} s:\n{output}'
     assert 'Traceback' not in output, output
+
+
+@pytest.mark.parametrize('second', [signal.SIGINT, signal.SIGTERM])
+def test_19_a_second_signal_during_the_stop_is_still_a_clean_stop(second):
+    """Ctrl-C twice (or Ctrl-C then SIGTERM) in the first half second: exit 0 every time.
+
+    The first signal starts the stop; the interpreter then restores the default action
+    of every handled signal while it finalizes, and a second signal in that window
+    ended the process by the signal (exit -2 in 6 of 20 trials at 0.30-0.45 s).
+    """
+    failures = []
+    for k, after in enumerate([0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5]):
+        proc = subprocess.Popen(node_command() + ['--ros-args', '-r', f'__ns:=/twice{k}'],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        deadline = time.monotonic() + 20.0
+        while not catches(proc.pid, signal.SIGTERM) and proc.poll() is None and \
+                time.monotonic() < deadline:
+            time.sleep(0.001)
+        time.sleep(after)
+        proc.send_signal(signal.SIGINT)
+        for _ in range(40):  # the second signal somewhere in the stop, until it is over
+            time.sleep(0.005)
+            if proc.poll() is not None:
+                break
+            proc.send_signal(second)
+        try:
+            output, _ = proc.communicate(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            output, _ = proc.communicate()
+            failures.append(f'{after} s: still running 10 s after the signals')
+            continue
+        if proc.returncode != 0 or 'Traceback' in output:
+            failures.append(f'{after} s: exit {proc.returncode}\n{output}')
+    assert not failures, '\n'.join(failures)
+
+
+def test_8_joints_off_the_end_effector_branch_are_named_at_start_up():
+    """Both Baxter arms in joints: the end effector ends one, the other arm is named."""
+    left = ['left_s0', 'left_s1', 'left_e0', 'left_e1', 'left_w0', 'left_w1', 'left_w2']
+    right = [name.replace('left', 'right') for name in left]
+    node = NodeProcess({'robot_model': 'baxter', 'joints': left + right},
+                       namespace='two_arms')
+    try:
+        deadline = time.monotonic() + 30.0
+        while 'do not move end_effector_frame' not in node.output() and node.alive() and \
+                time.monotonic() < deadline:
+            time.sleep(0.05)
+        output = node.output()
+        assert 'end effector right_gripper_base_link' in output, output
+        assert f"joints {left} do not move end_effector_frame 'right_gripper_base_link'" in \
+            output, output
+    finally:
+        assert node.stop() == 0, node.output()
