@@ -49,11 +49,33 @@ class ParamsFile:
         self.coerced = coerced
 
 
+def _kind(value):
+    """Return the parameter kind of one array entry: number, bool, string or other."""
+    if isinstance(value, bool):
+        return 'bool'
+    if isinstance(value, (int, float)):
+        return 'number'
+    if isinstance(value, str):
+        return 'string'
+    return type(value).__name__
+
+
 def _doubles(tree, prefix, coerced):
-    """Return ``tree`` with mixed integer/double arrays made all doubles."""
+    """Return ``tree`` with mixed integer/double arrays made all doubles.
+
+    Raises:
+        ConfigurationError: an array mixes kinds (numbers and strings, say), which no
+            parameter type holds (rcl would refuse it with a message about doubles).
+    """
     if isinstance(tree, dict):
         return {k: _doubles(v, f'{prefix}{k}.', coerced) for k, v in tree.items()}
     if isinstance(tree, list):
+        kinds = sorted({_kind(v) for v in tree})
+        if len(kinds) > 1:
+            name = prefix.rstrip('.').split('ros__parameters.', 1)[-1]
+            raise ConfigurationError(
+                f"parameter '{name}': the array {tree!r} mixes {' and '.join(kinds)} entries; "
+                'a parameter array holds one type (all numbers, all booleans or all strings)')
         numbers = [v for v in tree if isinstance(v, (int, float)) and not isinstance(v, bool)]
         if len(numbers) == len(tree) and any(isinstance(v, float) for v in tree) and \
                 any(isinstance(v, int) for v in tree):
@@ -86,7 +108,10 @@ def read(path):
         raise ConfigurationError(f'params file {path}: expected a mapping of node names '
                                  'to ros__parameters (e.g. /**/dynamics_node:)')
     coerced = []
-    fixed = _doubles(document, '', coerced)
+    try:
+        fixed = _doubles(document, '', coerced)
+    except ConfigurationError as err:
+        raise ConfigurationError(f'params file {path}: {err}') from None
     return ParamsFile(path, [str(k) for k in document], coerced), (fixed if coerced else None)
 
 

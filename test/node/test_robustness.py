@@ -574,6 +574,11 @@ def test_16_mixed_integer_and_double_arrays_are_accepted(tmp_path):
     (None, None, ['-p', 'robot_description:=<robot name="x"><!-- a: b --></robot>'],
      '-p robot_description: the value is not valid YAML'),
     (None, None, ['-p', 'joints:=[a, b'], '-p joints: the value is not valid YAML'),
+    # Arrays of more than one kind: no parameter type holds them (rcl blamed integers).
+    ('kinds.yaml', '/**/dynamics_node:\n  ros__parameters:\n    gravity: [0, 0.5, true]\n',
+     (), "parameter 'gravity': the array [0, 0.5, True] mixes bool and number entries"),
+    (None, None, ['-p', 'joints:=[panda_joint1, 2]'],
+     "parameter 'joints': the array ['panda_joint1', 2] mixes number and string entries"),
 ])
 def test_16_yaml_errors_are_one_configuration_line(tmp_path, name, content, args, needle):
     """A YAML error in a file or a -p value: exit 1 with one line, no traceback."""
