@@ -17,26 +17,27 @@
 Importing rclpy, Pinocchio and numpy takes about half a second; a SIGINT or SIGTERM in
 that time would end the process with a KeyboardInterrupt traceback or by the signal
 (exit -2 / -15). This module imports nothing heavy: it installs handlers that end the
-process with exit code 0, then imports the node. Once a stop is under way, further
-signals are ignored, so a second Ctrl-C cannot turn the clean stop into exit -2.
+process with exit code 0 at once (nothing runs yet that needs a clean-up), then imports
+the node, whose runtime takes the signals over (and ignores a second one while it stops).
 """
 
+import os
 import signal
 import sys
 
 
 def _stop(signum, frame):
-    # Ignore the signals from here on: the interpreter restores the default action of
-    # every signal with a Python handler when it finalizes, and a second Ctrl-C in that
-    # time would end the process by the signal (exit -2). An ignored one stays ignored.
-    ignore_signals()
-    raise SystemExit(0)
-
-
-def ignore_signals():
-    """Ignore SIGINT and SIGTERM (a stop is under way: a second one must not end it)."""
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, signal.SIG_IGN)
+    # Nothing has started yet (rclpy is not even initialised): end the process here.
+    # Not SystemExit: the interpreter restores the default action of every handled
+    # signal while it finalizes, and a second Ctrl-C then would end the process by the
+    # signal (exit -2); ignoring the signals instead has Python report a signal that
+    # arrived with the first one as "ignored due to race condition".
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(0)
 
 
 def dynamics_node():

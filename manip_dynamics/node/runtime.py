@@ -29,12 +29,14 @@ import rclpy
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
 from manip_dynamics.core.errors import DynamicsError
 
 #: Environment variable choosing the executor of :func:`spin`: 'events' (default) or
-#: 'single' (rclpy.spin).
+#: 'single' (SingleThreadedExecutor).
 EXECUTOR_ENV = 'MANIP_DYNAMICS_EXECUTOR'
 #: What a bad configuration raises while the node is built.
 CONFIGURATION_ERRORS = (DynamicsError, ParameterException)
@@ -64,14 +66,20 @@ def describe_rcl(err):
     return first
 
 
-def spin(node):
-    """Spin ``node`` until shutdown, with the executor measured fastest (BENCHMARKS.md).
+def spin(node, stopped=lambda: False):
+    """Spin ``node`` until ``stopped()`` or shutdown, with the executor measured fastest.
 
     rclpy's EventsExecutor (C++, an event queue) costs less than half the CPU per message
     of SingleThreadedExecutor, which rebuilds its wait set in Python at every wake-up, at
     a cost that grows with the node's ~50 entities (publishers, their QoS event handlers,
-    services, timers). In rclpy 7.1.6 its ``spin()`` busy-loops and runs no callback, so it
-    is driven by ``spin_once``. ``MANIP_DYNAMICS_EXECUTOR=single`` selects ``rclpy.spin``.
+    services, timers; BENCHMARKS.md). In rclpy 7.1.6 its ``spin()`` busy-loops and runs
+    no callback, so it is driven by ``spin_once``. ``MANIP_DYNAMICS_EXECUTOR=single``
+    selects SingleThreadedExecutor, driven the same way.
+
+    Args:
+        node: The node.
+        stopped: Says whether a stop was requested (see :func:`run_node`'s
+            ``own_signals``); checked between steps, at least every 0.1 s.
     """
     choice = os.environ.get(EXECUTOR_ENV, 'events')
     try:
@@ -79,32 +87,44 @@ def spin(node):
     except ImportError:
         choice = 'single'
     if choice == 'single':
-        rclpy.spin(node)
-        return
-    executor = EventsExecutor(context=node.context)
+        executor = SingleThreadedExecutor(context=node.context)
+    else:
+        executor = EventsExecutor(context=node.context)
     executor.add_node(node)
     try:
-        while node.context.ok():
-            # short: a signal does not wake the event queue, the loop must notice it
+        while node.context.ok() and not stopped():
+            # short: a signal does not wake the executor, the loop must notice it
             executor.spin_once(timeout_sec=0.1)
     finally:
+        ignore_signals()
         executor.shutdown()
 
 
-def run_node(argv, make_node, run=rclpy.spin, name='node'):
+def run_node(argv, make_node, run=rclpy.spin, name='node', own_signals=False):
     """Init rclpy with ``argv``, build ``make_node()``, ``run(node)``, shut down.
 
-    rclpy's own SIGINT handler (installed by init) shuts the context down, which ends
-    the spin; it then chains to Python's handler, whose KeyboardInterrupt would land
-    inside whatever callback is running. A no-op Python handler leaves the stop to rclpy
-    alone. A signal may also shut the context down between two steps of the executor,
-    which then fails (e.g. 'the given context is not valid'): a requested stop too.
+    By default rclpy's own SIGINT handler (installed by init) shuts the context down,
+    which ends the spin; it then chains to Python's handler, whose KeyboardInterrupt
+    would land inside whatever callback is running, so a recording Python handler
+    leaves the stop to rclpy alone. A signal may also shut the context down between two
+    steps of the executor, which then fails (e.g. 'the given context is not valid'): a
+    requested stop too.
+
+    With ``own_signals`` rclpy installs no handler: a signal is only recorded, and
+    ``run(node, stopped)`` ends at its next step, after which the executor, the node and
+    the context are shut down in that order. rclpy's handler shuts the context down
+    from another thread at any moment, and a signal landing while the EventsExecutor
+    starts left it to abort the process when destroyed ('Destroying callback manager
+    with callbacks remaining', exit -6, a few times in 50 Ctrl-Cs given just after
+    start-up); SingleThreadedExecutor printed an AttributeError instead.
 
     Args:
         argv: Command-line arguments (with --ros-args).
         make_node: Builds the node; a configuration error it raises ends the process.
         run: Spins the node (default rclpy.spin; :func:`spin` for the EventsExecutor).
         name: Logger name of the ``configuration error:`` line.
+        own_signals: Handle SIGINT/SIGTERM here instead of rclpy (see above); ``run``
+            then takes ``(node, stopped)``.
 
     Returns:
         0 after a signal, 1 after a configuration error.
@@ -115,8 +135,9 @@ def run_node(argv, make_node, run=rclpy.spin, name='node'):
     # Absurd inputs (1e308) overflow inside numpy; every result is checked for
     # finiteness and such a sample is rejected, so numpy's own warning is noise.
     np.seterr(over='ignore', invalid='ignore')
+    options = SignalHandlerOptions.NO if own_signals else SignalHandlerOptions.ALL
     try:
-        rclpy.init(args=argv)
+        rclpy.init(args=argv, signal_handler_options=options)
     except RuntimeError as err:  # rcl's RCLError: arguments or a params file it refuses
         rclpy.logging.get_logger(name).fatal(f'configuration error: {describe_rcl(err)}')
         return 1
@@ -126,7 +147,10 @@ def run_node(argv, make_node, run=rclpy.spin, name='node'):
         if pending:  # a signal before rclpy's own handlers were in place: a stop
             return 0
         node = make_node()
-        run(node)
+        if own_signals:
+            run(node, lambda: bool(pending))
+        else:
+            run(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except CONFIGURATION_ERRORS as err:
@@ -139,12 +163,18 @@ def run_node(argv, make_node, run=rclpy.spin, name='node'):
         # A second Ctrl-C (or a SIGTERM) must not interrupt the clean-up, nor end the
         # process by the signal while the interpreter finalizes (it restores the default
         # action of handled signals then, but leaves ignored ones ignored).
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, signal.SIG_IGN)
+        ignore_signals()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        ignore_signals()  # rclpy's shutdown put back the handlers it found at init
     return code
+
+
+def ignore_signals():
+    """Ignore SIGINT and SIGTERM from now on: a stop is under way."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
 
 
 def main_of(run, interrupted=0):

@@ -769,3 +769,32 @@ def test_8_joints_off_the_end_effector_branch_are_named_at_start_up():
             output, output
     finally:
         assert node.stop() == 0, node.output()
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_19_a_signal_just_as_serving_starts_is_a_clean_stop(sig):
+    """A signal 0-5 ms after the 'serving' line, as the executor starts: exit 0 every time.
+
+    rclpy's own handler shut the context down from another thread while the
+    EventsExecutor started; destroyed, it then aborted the process ('Destroying callback
+    manager with callbacks remaining', exit -6) in about 1 of 12 trials.
+    """
+    failures = []
+    for k in range(24):
+        proc = subprocess.Popen(node_command() + ['--ros-args', '-r', f'__ns:=/serving{k}'],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        head = ''
+        while 'serving' not in head and proc.poll() is None:
+            head += proc.stdout.readline()
+        time.sleep((k % 6) * 0.001)
+        proc.send_signal(sig)
+        try:
+            output, _ = proc.communicate(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            output, _ = proc.communicate()
+            failures.append(f'trial {k}: still running 10 s after {sig!r}')
+            continue
+        if proc.returncode != 0 or 'Traceback' in output or 'Error' in output:
+            failures.append(f'trial {k}: exit {proc.returncode}\n{head}{output}')
+    assert not failures, '\n'.join(failures)
