@@ -51,7 +51,6 @@ import time
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
-import rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
@@ -63,6 +62,7 @@ from trajectory_msgs.msg import JointTrajectoryPoint
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.node.runtime import run_node
+from manip_dynamics.node.runtime import spin
 from manip_dynamics.node.runtime import tool_main
 from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
 from manip_dynamics.tools.trajectory import SinusoidTrajectory
@@ -255,14 +255,13 @@ def _run(argv, model, options):
                                options.wrench_on, options.wrench_off,
                                options.reference_acceleration)
 
-    def run(node):
+    def run(node, stopped):
         if options.duration is None:
-            rclpy.spin(node)
+            spin(node, stopped)
             return
         deadline = time.monotonic() + options.duration
-        while time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
-    return run_node(argv, make, run)
+        spin(node, lambda: stopped() or time.monotonic() >= deadline)
+    return run_node(argv, make, run, 'demo_joint_states', own_signals=True)
 
 
 if __name__ == '__main__':
