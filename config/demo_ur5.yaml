@@ -29,7 +29,7 @@
     external_torque_estimator: momentum_observer  # momentum_observer (no qdd) | inverse_dynamics
     observer_gain: 50.0                # K_O: time constant 1/K_O = 20 ms, 8 Hz bandwidth [1/s]
     contact:                           # contact detection on the estimated external torques
-      torque_thresholds: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # per joint; 0 = off [N·m (N)]
+      torque_thresholds: [3.0, 3.0, 3.0, 3.0, 3.0, 3.0]  # per joint; 0 = off (the demo push shows) [N·m (N)]
       release_ratio: 0.5               # contact ends below ratio x threshold (hysteresis)
       force_threshold: 0.0             # on the estimated force norm; 0 = off [N]
     wrench_estimate_damping: 0.01      # damped least squares of ~/estimated_wrench [m or 1]

@@ -80,7 +80,8 @@ def generate_launch_description():
         name='demo_joint_states',
         namespace=namespace,
         arguments=['--robot', LaunchConfiguration('robot'), '--rate', LaunchConfiguration('rate'),
-                   '--node', 'dynamics_node', '--reference-acceleration'],
+                   '--node', 'dynamics_node', '--reference-acceleration',
+                   '--config', demo_config],
         output='screen',
     )
     view = Node(

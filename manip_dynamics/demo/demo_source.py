@@ -33,6 +33,16 @@ in the root namespace): :data:`~manip_dynamics.tools.trajectory.SAMPLE_WRENCH` i
 model's base frame for ``--wrench-on`` seconds, then zeros for
 ``--wrench-off`` seconds, and so on.
 
+With ``--config`` (dynamics_node's parameter file, as ``make run`` and demo.launch.py
+give it) it serves the model of that file and fills ``effort`` with the torques an arm
+with that model would measure: the equation of motion with the file's friction and
+payload, the announced wrench while it is on, and a push it does not announce (``--push``
+newtons down at the end effector in the middle of each off phase; see
+:mod:`manip_dynamics.demo.plant`), so that the node's external-torque estimate and
+``~/contact`` show the push. The wrench message is then published with every joint
+state, just before it, stamped the same, so that the node applies to each state the
+wrench its effort includes.
+
 With ``--reference-acceleration`` it also publishes the trajectory's analytic
 qdd on ``<node>/reference_acceleration`` (trajectory_msgs/JointTrajectory,
 one point whose ``accelerations`` are qdd, ``joint_names`` the joints), each
@@ -61,6 +71,9 @@ from trajectory_msgs.msg import JointTrajectoryPoint
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.model import DynamicsModel
+from manip_dynamics.demo.launcher import LaunchError
+from manip_dynamics.demo.plant import DEFAULT_PUSH
+from manip_dynamics.demo.plant import DemoEfforts
 from manip_dynamics.node.runtime import run_node
 from manip_dynamics.node.runtime import spin
 from manip_dynamics.node.runtime import tool_main
@@ -100,8 +113,10 @@ class DemoJointStates(Node):
     """
 
     def __init__(self, model, rate=500.0, node='dynamics_node', wrench=SAMPLE_WRENCH,
-                 wrench_on=2.0, wrench_off=2.0, reference=False, **kwargs):
+                 wrench_on=2.0, wrench_off=2.0, reference=False, efforts=None, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
+        #: The :class:`~manip_dynamics.demo.plant.DemoEfforts` filling ``effort``, or None.
+        self.efforts = efforts
         self._trajectory = SinusoidTrajectory.from_model(model)
         self._msg = JointState()
         self._msg.name = list(model.joint_names)
@@ -131,12 +146,16 @@ class DemoJointStates(Node):
             self._cycle = (wrench_on, wrench_off)
             self._wrenches = self.create_publisher(
                 WrenchStamped, f'{node.rstrip("/")}/external_wrench', QOS)
-            self.create_timer(WRENCH_PERIOD, self._on_wrench_timer)
+            if efforts is None:
+                self.create_timer(WRENCH_PERIOD, self._on_wrench_timer)
             values = ', '.join(f'{v:g}' for v in self._h)
             text = (f'wrench [{values}] in {model.base_frame} on '
                     f'{self._wrenches.topic_name}, {wrench_on:g} s on / {wrench_off:g} s off')
         if self._references is not None:
             text += f'; qdd on {self._references.topic_name}'
+        if efforts is not None:
+            text += (f'; efforts of the model with friction, and an unannounced push of '
+                     f'{efforts.push:g} N down at {model.end_effector_frame} mid-off-phase')
         self.get_logger().info(
             f'publishing {model.n} joints of {model.source} on {self._states.topic_name} at '
             f'{self._rate:g} Hz; {text}')
@@ -147,7 +166,14 @@ class DemoJointStates(Node):
         return self._next - self._skipped
 
     def _on_timer(self):
-        due = (self.get_clock().now().nanoseconds - self._start_ns) // self._period_ns
+        now = self.get_clock().now().nanoseconds
+        if self.efforts is not None and self._wrenches is not None and \
+                self._wrenches.get_subscription_count() == 0:
+            # Efforts include the announced wrench: a node that has not subscribed to it
+            # yet would see it as an external torque (a contact). Start once it listens.
+            self._start_ns = now
+            return
+        due = (now - self._start_ns) // self._period_ns
         if due - self._next >= MAX_BURST:
             # Far behind (a stalled process): drop the oldest, keep the stream current.
             skip = due - self._next - MAX_BURST + 1
@@ -171,6 +197,16 @@ class DemoJointStates(Node):
         msg.header.stamp = sample_stamp
         msg.position = array('d', q.tobytes())
         msg.velocity = array('d', qd.tobytes())
+        if self.efforts is not None:
+            t = offset * 1e-9
+            h = None
+            if self._wrenches is not None:
+                on = bool(wrench_is_on(t, *self._cycle))
+                h = self._h if on else None
+                # With every state, just before it (as the reference): the node applies
+                # the latest wrench, so each state meets the wrench its effort includes.
+                self._publish_wrench(self._h if on else np.zeros(6), sample_stamp)
+            msg.effort = array('d', self.efforts.effort(t, q, qd, qdd, h).tobytes())
         self._states.publish(msg)
 
     def _check_rate(self):
@@ -187,9 +223,11 @@ class DemoJointStates(Node):
     def _on_wrench_timer(self):
         now = self.get_clock().now().nanoseconds
         on = wrench_is_on((now - self._start_ns) * 1e-9, *self._cycle)
-        h = self._h if on else np.zeros(6)
+        self._publish_wrench(self._h if on else np.zeros(6), stamp(now))
+
+    def _publish_wrench(self, h, wrench_stamp):
         msg = self._wrench_msg
-        msg.header.stamp = stamp(now)
+        msg.header.stamp = wrench_stamp
         f, m = msg.wrench.force, msg.wrench.torque
         f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in h)
         self._wrenches.publish(msg)
@@ -217,13 +255,27 @@ def parse_args(argv):
     parser.add_argument('--reference-acceleration', action='store_true',
                         help='also publish the analytic qdd on <node>/reference_acceleration '
                         '(for acceleration_source: topic)')
+    parser.add_argument('--config', help="dynamics_node's parameter file: serve its model "
+                        'and publish the efforts such an arm would measure (see above)')
+    parser.add_argument('--push', type=float, default=DEFAULT_PUSH,
+                        help='with --config: force of the unannounced push [N] (default '
+                        f'{DEFAULT_PUSH:g}; 0: none)')
     parser.add_argument('--duration', type=float, help='stop after this many seconds')
     args = parser.parse_args(argv)
     if not args.rate > 0.0:
         parser.error('--rate must be > 0')
     if args.wrench_on < 0.0 or args.wrench_off < 0.0:
         parser.error('--wrench-on and --wrench-off must be >= 0')
+    if args.push < 0.0:
+        parser.error('--push must be >= 0')
     return args
+
+
+def load_efforts(args):
+    """Return the DemoEfforts of --config, or None without it."""
+    if not args.config:
+        return None
+    return DemoEfforts(args.config, args.push, args.wrench_on, args.wrench_off)
 
 
 def load_model(args):
@@ -241,19 +293,20 @@ def main(args=None):
 
 def _start(argv, options):
     try:
-        model = load_model(options)
-    except DynamicsError as err:
+        efforts = load_efforts(options)
+        model = efforts.model if efforts is not None else load_model(options)
+    except (DynamicsError, LaunchError, ValueError, OSError) as err:
         print(f'demo_joint_states: {err}', file=sys.stderr)
         return 2
-    return _run(argv, model, options)
+    return _run(argv, model, options, efforts)
 
 
-def _run(argv, model, options):
+def _run(argv, model, options, efforts=None):
     def make():
         return DemoJointStates(model, options.rate, options.node,
                                None if options.no_wrench else options.wrench,
                                options.wrench_on, options.wrench_off,
-                               options.reference_acceleration)
+                               options.reference_acceleration, efforts)
 
     def run(node, stopped):
         if options.duration is None:

@@ -235,8 +235,8 @@ def start(args, directory, children):
     children.append(Child('dynamics_live_view', f'{PACKAGE}.demo.live_view',
                           ['--refresh', str(args.refresh), '--node', NODE_NAME] + ros_args))
     children.append(Child('demo_joint_states', f'{PACKAGE}.demo.demo_source',
-                          source_args + ['--rate', str(args.rate), '--node', NODE_NAME]
-                          + ros_args))
+                          source_args + ['--rate', str(args.rate), '--node', NODE_NAME,
+                                         '--config', config] + ros_args))
 
 
 def supervise(children, stop):

@@ -47,6 +47,7 @@ from trajectory_msgs.msg import JointTrajectory
 from checks import assert_allclose
 from manip_dynamics import DynamicsModel
 from manip_dynamics.demo import launcher as demo_launcher
+from manip_dynamics.demo.plant import DemoEfforts
 from manip_dynamics.tools import plot
 from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
 from ros_harness import Probe
@@ -281,6 +282,55 @@ def test_demo_source(robot, sig):
     off = np.all(h == 0.0, axis=1)
     assert np.all(on | off), 'a wrench that is neither the sample nor zero'
     assert on.any() and off.any(), 'the wrench was not switched on and off'
+
+
+def test_demo_source_efforts_are_the_config_model_with_the_announced_wrench():
+    """--config: each state's effort is tau of the config's model, friction and wrench.
+
+    The wrench message comes with every state, stamped the same; before the first
+    push (2.5 s into the stream) effort = B qdd + C qd + F + g + J^T h_known exactly.
+    """
+    config = os.path.join(REPO, 'config', 'demo_ur5.yaml')
+    efforts = DemoEfforts(config)
+    model = efforts.model
+    ns = namespace('source_efforts')
+    source = Tool(command('demo_joint_states') + [
+        '--robot', 'ur5', '--rate', str(RATE), '--config', config,
+        '--reference-acceleration', '--ros-args', '-r', f'__ns:=/{ns}'])
+    probe = Probe()
+    try:
+        deep = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+        states = f'/{ns}/joint_states'
+        wrenches = f'/{ns}/dynamics_node/external_wrench'
+        references = f'/{ns}/dynamics_node/reference_acceleration'
+        for name, msg_type in ((states, JointState), (wrenches, WrenchStamped),
+                               (references, JointTrajectory)):
+            probe.subscribe(name, msg_type, deep)
+        probe.wait_matched(source, timeout=30.0)
+        probe.spin_until(lambda: len(probe.received[states]) >= 0.5 * RATE, 20.0,
+                         '1 s of joint states', source)
+        messages = list(probe.received[states])
+        by_stamp = {}
+        for kind in (wrenches, references):
+            for m in probe.received[kind]:
+                by_stamp.setdefault((m.header.stamp.sec, m.header.stamp.nanosec), {})[kind] = m
+    finally:
+        probe.close()
+        assert source.stop(signal.SIGINT) == 0, source.output()
+        source.close()
+    checked = 0
+    for m in messages[:int(2.0 * RATE)]:
+        inputs = by_stamp.get((m.header.stamp.sec, m.header.stamp.nanosec), {})
+        if len(inputs) < 2:
+            continue  # a message still in flight when the probe stopped
+        w = inputs[wrenches].wrench
+        h = np.array([w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z])
+        qdd = np.array(inputs[references].points[0].accelerations)
+        expected = model.compute(np.array(m.position), np.array(m.velocity), qdd,
+                                 h_e=h, friction=efforts.friction).tau
+        assert_allclose(np.array(m.effort), expected, atol=1e-9, msg='effort')
+        checked += 1
+    assert checked >= 0.4 * RATE, f'only {checked} states met their wrench and reference'
 
 
 def test_launcher_live_view_recording_and_stop(tmp_path):

@@ -15,17 +15,30 @@
 """The demo's configurations and the launcher's choice among them, without processes.
 
 config/demo_<robot>.yaml must be config/<robot>.yaml keyed ``/**/dynamics_node:``
-with friction and ``acceleration_source: topic`` set (and <robot>.yaml stay
-clean); dynamics_demo serves the demo one unless ``--plain-config``, and asks
-the source for its accelerations exactly when the node takes them from the topic.
+with friction, contact thresholds and ``acceleration_source: topic`` set (and
+<robot>.yaml stay clean); dynamics_demo serves the demo one unless ``--plain-config``,
+and asks the source for its accelerations exactly when the node takes them from the
+topic. The demo source's efforts (demo/plant.py), fed to a node on a demo config, show
+the unannounced push as an external torque and a contact, and nothing else.
 """
 
 import os
 
+from geometry_msgs.msg import WrenchStamped
+from node.inprocess import InProcessNode  # test/node/inprocess.py
+from node.inprocess import state
 import numpy as np
+import pytest
+import rclpy
+from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectoryPoint
 import yaml
 
 from manip_dynamics.demo import launcher as demo_launcher
+from manip_dynamics.demo.plant import DemoEfforts
+from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
+from manip_dynamics.tools.trajectory import SinusoidTrajectory
+from manip_dynamics.tools.trajectory import wrench_is_on
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -61,7 +74,9 @@ def test_demo_configs_are_the_robot_configs_with_every_term():
         plain = demo_launcher.node_parameters(os.path.join(REPO, 'config', f'{robot}.yaml'))
         assert set(demo) == set(plain) and set(demo['friction']) == set(plain['friction'])
         differing = {key for key in plain if demo[key] != plain[key]}
-        assert differing == {'friction', 'acceleration_source'}, differing
+        assert differing == {'friction', 'acceleration_source', 'contact'}, differing
+        assert all(v > 0 for v in demo['contact']['torque_thresholds']), 'the push shows'
+        assert not any(plain['contact']['torque_thresholds']), f'{robot}.yaml: no detection'
         assert demo['acceleration_source'] == 'topic'
         assert plain['acceleration_source'] == 'zero', f'{robot}.yaml must stay clean'
         n = len(plain['joints'])
@@ -69,3 +84,69 @@ def test_demo_configs_are_the_robot_configs_with_every_term():
             values = np.array(demo['friction'][key], dtype=float)
             assert values.shape == (n,) and np.all(values > 0), (robot, key, values)
             assert not any(plain['friction'][key]), f'{robot}.yaml must have no friction'
+
+
+def flat_parameters(tree, prefix=''):
+    """Turn nested ros__parameters into InProcessNode keywords (dots as '__')."""
+    flat = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            flat.update(flat_parameters(value, f'{prefix}{key}__'))
+        else:
+            flat[f'{prefix}{key}'] = [float(v) for v in value] if isinstance(value, list) and \
+                value and isinstance(value[0], (int, float)) else value
+    return flat
+
+
+@pytest.mark.parametrize('robot', ['panda', 'ur5'])
+def test_the_demo_efforts_show_the_push_and_nothing_else(robot):
+    """Node on demo_<robot>.yaml fed the demo source's samples (efforts, wrench switches).
+
+    Over one 4 s cycle at 500 Hz: the announced wrench (on for 2 s) is part of the model,
+    so neither it nor the motion shows; the unannounced push (2.5 to 3.5 s) shows as
+    J^T h_push and raises ~/contact, which falls again after it.
+    """
+    config = os.path.join(REPO, 'config', f'demo_{robot}.yaml')
+    efforts = DemoEfforts(config)
+    model = efforts.model
+    trajectory = SinusoidTrajectory.from_model(model)
+    parameters = flat_parameters(demo_launcher.node_parameters(config))
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = InProcessNode(context, subscribed=['~/estimated_external_torques', '~/contact'],
+                         **parameters)
+    wrench = WrenchStamped()
+    wrench.header.frame_id = model.base_frame
+    rate = 500
+    contact, estimate, truth = [], [], []
+    try:
+        for k in range(4 * rate):
+            t = k / rate
+            q, qd, qdd = trajectory.sample(t)
+            on = bool(wrench_is_on(t))
+            h = np.asarray(SAMPLE_WRENCH, dtype=float) if on else np.zeros(6)
+            f, m = wrench.wrench.force, wrench.wrench.torque
+            f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in h)
+            node.node._on_wrench(wrench)  # the source publishes it before the state
+            reference = JointTrajectory(joint_names=list(model.joint_names),
+                                        points=[JointTrajectoryPoint(accelerations=list(qdd))])
+            node.node._on_reference(reference)
+            out = node.sample(state(model.joint_names, q, qd,
+                                    efforts.effort(t, q, qd, qdd, h if on else None),
+                                    (100 + k // rate, (k % rate) * 2_000_000)))
+            contact.append(out['~/contact'].data)
+            estimate.append(np.array(out['~/estimated_external_torques'].effort))
+            truth.append(model.jacobian(q).T @ [0.0, 0.0, -efforts.push, 0.0, 0.0, 0.0]
+                         if efforts.pushing(t) else np.zeros(model.n))
+    finally:
+        node.close()
+        rclpy.try_shutdown(context=context)
+    contact, estimate, truth = np.array(contact), np.array(estimate), np.array(truth)
+    t = np.arange(4 * rate) / rate
+    settled = (t > 0.2) & (t < 2.5)  # free motion with and without the announced wrench
+    assert np.abs(estimate[settled]).max() < 0.05, np.abs(estimate[settled]).max()
+    assert not contact[t < 2.5].any(), 'a contact without a push'
+    pushed = (t > 2.6) & (t < 3.5)
+    assert contact[pushed].all(), 'the push raised no contact'
+    assert np.abs(estimate[pushed] - truth[pushed]).max() < 0.5, 'the estimate misses J^T h'
+    assert not contact[t > 3.7].any(), 'the contact outlived the push'

@@ -1,0 +1,132 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The demo's stand-in for a real arm's joint torques: the node's own model and a push.
+
+:class:`DemoEfforts` builds the model a dynamics_node serves from the node's parameter
+file (source, joints, locked joints, end effector, armature, gravity, payload,
+friction) and returns, for a sample of the demo trajectory, the torques the motors
+of such an arm would measure:
+
+    tau_meas = B(q) qdd + C(q, qd) qd + F_v qd + F_s sign(qd) + g(q)
+               + J^T(q) h_known + J^T(q) h_push
+
+with ``h_known`` the wrench the demo also announces on ``~/external_wrench`` (the node
+models it), and ``h_push`` a push it does not announce: the hand pressing down on a
+table with ``push`` newtons (``h_push = [0, 0, -push, 0, 0, 0]`` in base axes, what the
+end effector exerts, as for every wrench here) in the middle half of each of the known
+wrench's off phases. The node's external-torque estimate then shows the push (and
+nothing else), and ``~/contact`` rises with it when the config sets thresholds.
+"""
+
+import numpy as np
+
+from manip_dynamics.core.friction import Friction
+from manip_dynamics.core.model import DynamicsModel
+from manip_dynamics.demo.launcher import node_parameters
+
+#: Default force of the unannounced push [N] (the hand pressing down on a table).
+DEFAULT_PUSH = 15.0
+
+
+def _locked_positions(parameters):
+    locked = parameters.get('locked_joint_positions') or {}
+    return {str(name): float(value) for name, value in locked.items()}
+
+
+def model_from_parameters(parameters):
+    """Return the DynamicsModel a dynamics_node with these ros__parameters serves.
+
+    Raises:
+        DynamicsError: the model cannot be built; ValueError: the parameters wait for
+            the robot_description topic (the demo needs the URDF itself).
+    """
+    options = {'joints': parameters.get('joints') or None,
+               'locked_joint_positions': _locked_positions(parameters),
+               'end_effector_frame': parameters.get('end_effector_frame') or None,
+               'armature': parameters.get('armature') or None}
+    if parameters.get('robot_description'):
+        model = DynamicsModel.from_urdf(parameters['robot_description'], **options)
+    elif parameters.get('urdf_path'):
+        model = DynamicsModel.from_urdf_file(parameters['urdf_path'], **options)
+    elif parameters.get('use_robot_description_topic'):
+        raise ValueError('the config waits for the robot_description topic; the demo needs '
+                         'robot_model, urdf_path or robot_description')
+    else:
+        model = DynamicsModel.from_robot_name(parameters.get('robot_model') or 'panda',
+                                              **options)
+    if parameters.get('gravity') is not None:
+        model.gravity = [float(v) for v in parameters['gravity']]
+    payload = parameters.get('payload') or {}
+    if float(payload.get('mass', 0.0)) > 0.0:
+        model.set_payload(float(payload['mass']), payload.get('com', (0.0, 0.0, 0.0)),
+                          payload.get('inertia', (0.0,) * 6))
+    return model
+
+
+def friction_from_parameters(parameters, n):
+    """Return the Friction of these ros__parameters for an n-joint model."""
+    friction = parameters.get('friction') or {}
+    return Friction(friction.get('viscous') or np.zeros(n),
+                    friction.get('coulomb') or np.zeros(n),
+                    float(friction.get('sign_epsilon', 0.0)))
+
+
+def push_is_on(t, on=2.0, off=2.0):
+    """Say whether the unannounced push acts at time t [s]: the middle of each off phase.
+
+    The known wrench is on for ``on`` seconds, then off for ``off`` seconds (see
+    :func:`~manip_dynamics.tools.trajectory.wrench_is_on`); the push acts from a quarter
+    to three quarters of every off phase, so it never overlaps the known wrench.
+    """
+    if off <= 0.0:
+        return False
+    phase = float(np.mod(t, on + off)) - on
+    return 0.25 * off <= phase < 0.75 * off
+
+
+class DemoEfforts:
+    """The joint torques an arm with the node's model would measure (see the module doc).
+
+    Args:
+        config: dynamics_node's parameter file.
+        push: Force of the unannounced push [N] (0: none).
+        wrench_on: Seconds the known wrench is on per cycle [s].
+        wrench_off: Seconds it is off [s].
+    """
+
+    def __init__(self, config, push=DEFAULT_PUSH, wrench_on=2.0, wrench_off=2.0):
+        parameters = node_parameters(config)
+        self.model = model_from_parameters(parameters)
+        self.friction = friction_from_parameters(parameters, self.model.n)
+        self.push = float(push)
+        self.cycle = (float(wrench_on), float(wrench_off))
+        self._h_push = np.array([0.0, 0.0, -self.push, 0.0, 0.0, 0.0])
+
+    def pushing(self, t):
+        """Say whether the unannounced push acts at trajectory time t [s]."""
+        return self.push > 0.0 and push_is_on(t, *self.cycle)
+
+    def effort(self, t, q, qd, qdd, h_known=None):
+        """Return tau_meas [N·m or N] at trajectory time t [s] (see the module doc).
+
+        Args:
+            t: Trajectory time [s] (decides the push).
+            q, qd, qdd: The sample's joint positions, velocities, accelerations.
+            h_known: The announced wrench in base axes, or None while it is off.
+        """
+        tau = self.model.compute(q, qd, qdd, h_e=h_known, friction=self.friction).tau
+        if self.pushing(t):
+            tau = tau + self.model.jacobian(q).T @ self._h_push
+        return tau
