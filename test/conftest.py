@@ -18,6 +18,8 @@ import os
 import random
 import sys
 
+import pytest
+
 # Set before any rclpy.init or node subprocess, so they all inherit it. A
 # random domain per run keeps concurrent runs (two CI jobs, a developer's
 # shell) from hearing each other's topics.
@@ -28,3 +30,14 @@ os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
 
 # The shared helpers (checks, ros_harness) live here, beside the mirrored test folders.
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.fixture(scope='module')
+def context():
+    """Yield a private rclpy Context for in-process nodes (one per test module)."""
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)

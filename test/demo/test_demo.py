@@ -203,6 +203,16 @@ def assert_gone(pids):
     assert not alive, f'still running after the launcher exited: {alive}'
 
 
+def listen_to_source(probe, ns):
+    """Subscribe ``probe`` to a demo source's three topics in ``ns``; return their names."""
+    deep = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+    names = (f'/{ns}/joint_states', f'/{ns}/dynamics_node/external_wrench',
+             f'/{ns}/dynamics_node/reference_acceleration')
+    for name, msg_type in zip(names, (JointState, WrenchStamped, JointTrajectory)):
+        probe.subscribe(name, msg_type, deep)
+    return names
+
+
 @pytest.mark.parametrize('robot,sig', [('panda', signal.SIGINT), ('ur5', signal.SIGTERM)])
 def test_demo_source(robot, sig):
     """demo_joint_states: inside the limits, at the rate, qd = dq/dt, the wrench switched."""
@@ -214,13 +224,7 @@ def test_demo_source(robot, sig):
         '--reference-acceleration', '--ros-args', '-r', f'__ns:=/{ns}'])
     probe = Probe()
     try:
-        deep = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
-        states = f'/{ns}/joint_states'
-        wrenches = f'/{ns}/dynamics_node/external_wrench'
-        references = f'/{ns}/dynamics_node/reference_acceleration'
-        probe.subscribe(states, JointState, deep)
-        probe.subscribe(wrenches, WrenchStamped)
-        probe.subscribe(references, JointTrajectory, deep)
+        states, wrenches, references = listen_to_source(probe, ns)
         probe.wait_matched(source, timeout=30.0)
         probe.spin_until(lambda: probe.received[states], 20.0, 'a joint state', source)
         probe.clear()
@@ -299,13 +303,7 @@ def test_demo_source_efforts_are_the_config_model_with_the_announced_wrench():
         '--reference-acceleration', '--ros-args', '-r', f'__ns:=/{ns}'])
     probe = Probe()
     try:
-        deep = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
-        states = f'/{ns}/joint_states'
-        wrenches = f'/{ns}/dynamics_node/external_wrench'
-        references = f'/{ns}/dynamics_node/reference_acceleration'
-        for name, msg_type in ((states, JointState), (wrenches, WrenchStamped),
-                               (references, JointTrajectory)):
-            probe.subscribe(name, msg_type, deep)
+        states, wrenches, references = listen_to_source(probe, ns)
         probe.wait_matched(source, timeout=30.0)
         probe.spin_until(lambda: len(probe.received[states]) >= 0.5 * RATE, 20.0,
                          '1 s of joint states', source)

@@ -29,7 +29,6 @@ from node.inprocess import InProcessNode  # test/node/inprocess.py
 from node.inprocess import state
 import numpy as np
 import pytest
-import rclpy
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 import yaml
@@ -99,7 +98,7 @@ def flat_parameters(tree, prefix=''):
 
 
 @pytest.mark.parametrize('robot', ['panda', 'ur5'])
-def test_the_demo_efforts_show_the_push_and_nothing_else(robot):
+def test_the_demo_efforts_show_the_push_and_nothing_else(context, robot):
     """Node on demo_<robot>.yaml fed the demo source's samples (efforts, wrench switches).
 
     Over one 4 s cycle at 500 Hz: the announced wrench (on for 2 s) is part of the model,
@@ -111,8 +110,6 @@ def test_the_demo_efforts_show_the_push_and_nothing_else(robot):
     model = efforts.model
     trajectory = SinusoidTrajectory.from_model(model)
     parameters = flat_parameters(demo_launcher.node_parameters(config))
-    context = rclpy.Context()
-    rclpy.init(context=context)
     node = InProcessNode(context, subscribed=['~/estimated_external_torques', '~/contact'],
                          **parameters)
     wrench = WrenchStamped()
@@ -140,7 +137,6 @@ def test_the_demo_efforts_show_the_push_and_nothing_else(robot):
                          if efforts.pushing(t) else np.zeros(model.n))
     finally:
         node.close()
-        rclpy.try_shutdown(context=context)
     contact, estimate, truth = np.array(contact), np.array(estimate), np.array(truth)
     t = np.arange(4 * rate) / rate
     settled = (t > 0.2) & (t < 2.5)  # free motion with and without the announced wrench

@@ -36,7 +36,6 @@ import pytest
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
-from test_external_estimate import context  # noqa: F401 - the module's rclpy Context
 from test_external_estimate import diagnostics
 from test_external_estimate import ESTIMATES
 from test_external_estimate import harness

@@ -32,7 +32,6 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
 import pytest
-import rclpy
 from sensor_msgs.msg import JointState
 from test_hot_path import Harness
 from trajectory_msgs.msg import JointTrajectory
@@ -51,15 +50,6 @@ THRESHOLDS = [2.0, 2.0, 2.0, 2.0, 1.0, 1.0, 1.0]  # [N·m]
 KNOWN = (0.0, 3.0, -15.0, 0.2, 0.0, 0.0)          # a tool pressed on a fixture, known
 ESTIMATES = ('~/estimated_external_torques', '~/estimated_wrench', '~/contact')
 PUSH_ON, PUSH_OFF = 1.0, 2.0
-
-
-@pytest.fixture(scope='module')
-def context():
-    """A private rclpy Context for in-process nodes."""
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 @functools.lru_cache(maxsize=None)

@@ -38,7 +38,6 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
 import pytest
-import rclpy
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -56,15 +55,6 @@ PANDA = [f'panda_joint{i}' for i in range(1, 8)]
 BAXTER = [f'{side}_{j}' for side in ('left', 'right')
           for j in ('s0', 's1', 'e0', 'e1', 'w0', 'w1', 'w2')]
 FIELDS = {JointState: ('position', 'velocity', 'effort'), 'Float64MultiArray': ('data',)}
-
-
-@pytest.fixture(scope='module')
-def context():
-    """A private rclpy Context for in-process nodes."""
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 class Harness:

@@ -26,7 +26,6 @@ from unittest import mock
 
 import numpy as np
 from test_hot_path import BAXTER
-from test_hot_path import context  # noqa: F401 - the fixture
 from test_hot_path import count_lines
 from test_hot_path import Harness
 from test_hot_path import PANDA

@@ -34,7 +34,6 @@ from rcl_interfaces.srv import GetParameters
 from rcl_interfaces.srv import ListParameters
 from rcl_interfaces.srv import SetParameters
 from rcl_interfaces.srv import SetParametersAtomically
-import rclpy
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
@@ -87,15 +86,6 @@ ROD_URDF = """<?xml version="1.0"?>
     <axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
 </robot>
 """
-
-
-@pytest.fixture(scope='module')
-def context():
-    """A private rclpy Context for in-process nodes."""
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 def all_finite(msg):
@@ -683,6 +673,30 @@ def catches(pid, sig):
     return False
 
 
+def start_node(namespace):
+    """Start dynamics_node (default model) in ``namespace``, its output on a pipe."""
+    return subprocess.Popen(node_command() + ['--ros-args', '-r', f'__ns:=/{namespace}'],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def wait_until_caught(proc, sig, timeout=20.0):
+    """Wait until ``proc`` has a handler for ``sig`` (or exits, or ``timeout`` passes)."""
+    deadline = time.monotonic() + timeout
+    while not catches(proc.pid, sig) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.001)
+
+
+def exit_of(proc, timeout=10.0):
+    """Return (exit code, output) of ``proc``; the code is None if it had to be killed."""
+    try:
+        output, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        output, _ = proc.communicate()
+        return None, output
+    return proc.returncode, output
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 @pytest.mark.parametrize('since, after', [('python', 0.1), ('python', 0.2), ('python', 0.3),
                                           ('python', 0.4), ('handler', 0.0),
@@ -695,25 +709,17 @@ def test_19_a_signal_at_any_moment_of_the_start_is_a_clean_stop(sig, since, afte
     0.4 s) or from the moment the process catches SIGTERM ('handler'). Before the
     interpreter is up no Python code can handle a signal at all.
     """
-    proc = subprocess.Popen(node_command() + ['--ros-args', '-r', '__ns:=/early'],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = start_node('early')
     watched = signal.SIGINT if since == 'python' else signal.SIGTERM
-    deadline = time.monotonic() + 20.0
-    while not catches(proc.pid, watched) and proc.poll() is None and \
-            time.monotonic() < deadline:
-        time.sleep(0.001)
+    wait_until_caught(proc, watched)
     assert catches(proc.pid, watched), f'the process never caught {watched!r}'
     deadline = time.monotonic() + after
     while time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.005)
     proc.send_signal(sig)
-    try:
-        output, _ = proc.communicate(timeout=10.0)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        output, _ = proc.communicate()
-        raise AssertionError(f'still running 10 s after {sig!r} at {after} s:\n{output}')
-    assert proc.returncode == 0, f'exit {proc.returncode} after {sig!r} at {after} s:\n{output}'
+    code, output = exit_of(proc)
+    assert code is not None, f'still running 10 s after {sig!r} at {after} s:\n{output}'
+    assert code == 0, f'exit {code} after {sig!r} at {after} s:\n{output}'
     assert 'Traceback' not in output, output
 
 
@@ -727,12 +733,8 @@ def test_19_a_second_signal_during_the_stop_is_still_a_clean_stop(second):
     """
     failures = []
     for k, after in enumerate([0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5]):
-        proc = subprocess.Popen(node_command() + ['--ros-args', '-r', f'__ns:=/twice{k}'],
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        deadline = time.monotonic() + 20.0
-        while not catches(proc.pid, signal.SIGTERM) and proc.poll() is None and \
-                time.monotonic() < deadline:
-            time.sleep(0.001)
+        proc = start_node(f'twice{k}')
+        wait_until_caught(proc, signal.SIGTERM)
         time.sleep(after)
         proc.send_signal(signal.SIGINT)
         for _ in range(40):  # the second signal somewhere in the stop, until it is over
@@ -740,15 +742,11 @@ def test_19_a_second_signal_during_the_stop_is_still_a_clean_stop(second):
             if proc.poll() is not None:
                 break
             proc.send_signal(second)
-        try:
-            output, _ = proc.communicate(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            output, _ = proc.communicate()
+        code, output = exit_of(proc)
+        if code is None:
             failures.append(f'{after} s: still running 10 s after the signals')
-            continue
-        if proc.returncode != 0 or 'Traceback' in output:
-            failures.append(f'{after} s: exit {proc.returncode}\n{output}')
+        elif code != 0 or 'Traceback' in output:
+            failures.append(f'{after} s: exit {code}\n{output}')
     assert not failures, '\n'.join(failures)
 
 
@@ -781,20 +779,15 @@ def test_19_a_signal_just_as_serving_starts_is_a_clean_stop(sig):
     """
     failures = []
     for k in range(24):
-        proc = subprocess.Popen(node_command() + ['--ros-args', '-r', f'__ns:=/serving{k}'],
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        proc = start_node(f'serving{k}')
         head = ''
         while 'serving' not in head and proc.poll() is None:
             head += proc.stdout.readline()
         time.sleep((k % 6) * 0.001)
         proc.send_signal(sig)
-        try:
-            output, _ = proc.communicate(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            output, _ = proc.communicate()
+        code, output = exit_of(proc)
+        if code is None:
             failures.append(f'trial {k}: still running 10 s after {sig!r}')
-            continue
-        if proc.returncode != 0 or 'Traceback' in output or 'Error' in output:
-            failures.append(f'trial {k}: exit {proc.returncode}\n{head}{output}')
+        elif code != 0 or 'Traceback' in output or 'Error' in output:
+            failures.append(f'trial {k}: exit {code}\n{head}{output}')
     assert not failures, '\n'.join(failures)
