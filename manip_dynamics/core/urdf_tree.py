@@ -110,6 +110,7 @@ class UrdfTree:
         does not read them, and in a description with many meshes or shapes they are
         most of the text (a 10 MB URDF of shapes took Pinocchio 0.5 s in one call that
         holds the GIL, stalling the node's executor thread; without them, milliseconds).
+        The geometry is dropped from the parsed tree itself (nothing else reads it).
         """
         element = self.element
         for link in element.findall('link'):

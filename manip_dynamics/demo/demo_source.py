@@ -68,6 +68,7 @@ from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
+import yaml
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.model import DynamicsModel
@@ -295,7 +296,7 @@ def _start(argv, options):
     try:
         efforts = load_efforts(options)
         model = efforts.model if efforts is not None else load_model(options)
-    except (DynamicsError, LaunchError, ValueError, OSError) as err:
+    except (DynamicsError, LaunchError, OSError, yaml.YAMLError) as err:
         print(f'demo_joint_states: {err}', file=sys.stderr)
         return 2
     return _run(argv, model, options, efforts)
@@ -314,7 +315,7 @@ def _run(argv, model, options, efforts=None):
             return
         deadline = time.monotonic() + options.duration
         spin(node, lambda: stopped() or time.monotonic() >= deadline)
-    return run_node(argv, make, run, 'demo_joint_states', own_signals=True)
+    return run_node(argv, make, run, 'demo_joint_states')
 
 
 if __name__ == '__main__':

@@ -32,9 +32,11 @@ nothing else), and ``~/contact`` rises with it when the config sets thresholds.
 
 import numpy as np
 
+from manip_dynamics.core.errors import ConfigurationError
 from manip_dynamics.core.friction import Friction
-from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.demo.launcher import node_parameters
+from manip_dynamics.node.served_model import load_from_parameters
+from manip_dynamics.node.served_model import SOURCE_PARAMETERS
 
 #: Default force of the unannounced push [N] (the hand pressing down on a table).
 DEFAULT_PUSH = 15.0
@@ -48,24 +50,22 @@ def _locked_positions(parameters):
 def model_from_parameters(parameters):
     """Return the DynamicsModel a dynamics_node with these ros__parameters serves.
 
+    The model source is chosen as the node chooses it (served_model.load_from_parameters).
+
     Raises:
-        DynamicsError: the model cannot be built; ValueError: the parameters wait for
-            the robot_description topic (the demo needs the URDF itself).
+        ConfigurationError: the model cannot be built, or the parameters wait for the
+            robot_description topic (the demo needs the URDF itself).
     """
+    sources = {name: parameters.get(name) for name in SOURCE_PARAMETERS}
+    sources['robot_model'] = sources['robot_model'] or 'panda'
     options = {'joints': parameters.get('joints') or None,
                'locked_joint_positions': _locked_positions(parameters),
                'end_effector_frame': parameters.get('end_effector_frame') or None,
                'armature': parameters.get('armature') or None}
-    if parameters.get('robot_description'):
-        model = DynamicsModel.from_urdf(parameters['robot_description'], **options)
-    elif parameters.get('urdf_path'):
-        model = DynamicsModel.from_urdf_file(parameters['urdf_path'], **options)
-    elif parameters.get('use_robot_description_topic'):
-        raise ValueError('the config waits for the robot_description topic; the demo needs '
-                         'robot_model, urdf_path or robot_description')
-    else:
-        model = DynamicsModel.from_robot_name(parameters.get('robot_model') or 'panda',
-                                              **options)
+    model = load_from_parameters(sources, options)
+    if model is None:
+        raise ConfigurationError('the config waits for the robot_description topic; the demo '
+                                 'needs robot_model, urdf_path or robot_description')
     if parameters.get('gravity') is not None:
         model.gravity = [float(v) for v in parameters['gravity']]
     payload = parameters.get('payload') or {}
