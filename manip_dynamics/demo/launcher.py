@@ -170,10 +170,15 @@ class Child:
                                      preexec_fn=_die_with_launcher)
         say(f'started {name} (pid {self.proc.pid})')
 
+    def terminate(self):
+        """Send SIGTERM if the child still runs (see :meth:`stop`)."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+
     def stop(self, timeout=STOP_TIMEOUT):
         """Send SIGTERM, wait, kill after ``timeout``; return True for a clean stop."""
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
+            self.terminate()
             try:
                 self.proc.wait(timeout)
             except subprocess.TimeoutExpired:
@@ -279,8 +284,12 @@ def main(argv=None):
                     child.stop()
                 return 2
             exited = supervise(children, stop)
-            # Source first: with its input gone the node is idle when it is stopped.
-            clean = all([child.stop() for child in reversed(children) if child is not exited])
+            # All at once, source first: each takes ~0.2 s to stop, and one by one the node
+            # would outlive its input by more than joint_state_timeout and warn.
+            running = [child for child in reversed(children) if child is not exited]
+            for child in running:
+                child.terminate()
+            clean = all([child.stop() for child in running])
             restore_terminal()
             if exited is not None:
                 # Said once the view is gone: its next redraw would have wiped the line.
