@@ -57,7 +57,6 @@ from std_msgs.msg import Float64MultiArray
 
 from manip_dynamics.demo.screen import open_screen
 from manip_dynamics.node.runtime import run_node
-from manip_dynamics.node.runtime import spin
 from manip_dynamics.node.runtime import tool_main
 
 NODE_NAME = 'dynamics_live_view'
@@ -274,7 +273,7 @@ def _run(argv, options):
         made.append(LiveView(options.node, options.refresh, options.window, options.count))
         return made[-1]
     try:
-        return run_node(argv, make, spin, 'dynamics_live_view', own_signals=True)
+        return run_node(argv, make, name='dynamics_live_view')
     finally:
         for view in made:
             view.screen.close()

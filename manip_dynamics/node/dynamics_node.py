@@ -341,7 +341,7 @@ def _run(argv):
         rclpy.logging.get_logger(NODE_NAME).fatal(f'configuration error: {err}')
         return 1
     return runtime.run_node(argv, lambda: DynamicsNode(params_files=files), runtime.spin,
-                            NODE_NAME, own_signals=True)
+                            NODE_NAME)
 
 
 if __name__ == '__main__':

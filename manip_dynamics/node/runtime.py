@@ -78,8 +78,8 @@ def spin(node, stopped=lambda: False):
 
     Args:
         node: The node.
-        stopped: Says whether a stop was requested (see :func:`run_node`'s
-            ``own_signals``); checked between steps, at least every 0.1 s.
+        stopped: Says whether a stop was requested (see :func:`run_node`); checked
+            between steps, at least every 0.1 s.
     """
     choice = os.environ.get(EXECUTOR_ENV, 'events')
     try:
@@ -100,31 +100,23 @@ def spin(node, stopped=lambda: False):
         executor.shutdown()
 
 
-def run_node(argv, make_node, run=rclpy.spin, name='node', own_signals=False):
-    """Init rclpy with ``argv``, build ``make_node()``, ``run(node)``, shut down.
+def run_node(argv, make_node, run=spin, name='node'):
+    """Init rclpy with ``argv``, build ``make_node()``, ``run(node, stopped)``, shut down.
 
-    By default rclpy's own SIGINT handler (installed by init) shuts the context down,
-    which ends the spin; it then chains to Python's handler, whose KeyboardInterrupt
-    would land inside whatever callback is running, so a recording Python handler
-    leaves the stop to rclpy alone. A signal may also shut the context down between two
-    steps of the executor, which then fails (e.g. 'the given context is not valid'): a
-    requested stop too.
-
-    With ``own_signals`` rclpy installs no handler: a signal is only recorded, and
-    ``run(node, stopped)`` ends at its next step, after which the executor, the node and
-    the context are shut down in that order. rclpy's handler shuts the context down
-    from another thread at any moment, and a signal landing while the EventsExecutor
-    starts left it to abort the process when destroyed ('Destroying callback manager
-    with callbacks remaining', exit -6, a few times in 50 Ctrl-Cs given just after
-    start-up); SingleThreadedExecutor printed an AttributeError instead.
+    The process handles SIGINT/SIGTERM itself; rclpy installs no handler. A signal is
+    only recorded, ``run`` ends at its next step (``stopped()`` turns true), and then
+    the executor, the node and the context are shut down in that order, further signals
+    ignored. rclpy's own handler shuts the context down from another thread at any
+    moment: a signal landing while the EventsExecutor started left it to abort the
+    process when destroyed ('Destroying callback manager with callbacks remaining',
+    exit -6, a few times in 50 Ctrl-Cs given just after start-up), and
+    SingleThreadedExecutor printed an AttributeError instead.
 
     Args:
         argv: Command-line arguments (with --ros-args).
         make_node: Builds the node; a configuration error it raises ends the process.
-        run: Spins the node (default rclpy.spin; :func:`spin` for the EventsExecutor).
+        run: Spins the node until ``stopped()`` (default :func:`spin`).
         name: Logger name of the ``configuration error:`` line.
-        own_signals: Handle SIGINT/SIGTERM here instead of rclpy (see above); ``run``
-            then takes ``(node, stopped)``.
 
     Returns:
         0 after a signal, 1 after a configuration error.
@@ -135,22 +127,18 @@ def run_node(argv, make_node, run=rclpy.spin, name='node', own_signals=False):
     # Absurd inputs (1e308) overflow inside numpy; every result is checked for
     # finiteness and such a sample is rejected, so numpy's own warning is noise.
     np.seterr(over='ignore', invalid='ignore')
-    options = SignalHandlerOptions.NO if own_signals else SignalHandlerOptions.ALL
     try:
-        rclpy.init(args=argv, signal_handler_options=options)
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as err:  # rcl's RCLError: arguments or a params file it refuses
         rclpy.logging.get_logger(name).fatal(f'configuration error: {describe_rcl(err)}')
         return 1
     node = None
     code = 0
     try:
-        if pending:  # a signal before rclpy's own handlers were in place: a stop
+        if pending:  # a signal while rclpy started: a stop
             return 0
         node = make_node()
-        if own_signals:
-            run(node, lambda: bool(pending))
-        else:
-            run(node)
+        run(node, lambda: bool(pending))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except CONFIGURATION_ERRORS as err:
@@ -167,7 +155,6 @@ def run_node(argv, make_node, run=rclpy.spin, name='node', own_signals=False):
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        ignore_signals()  # rclpy's shutdown put back the handlers it found at init
     return code
 
 
