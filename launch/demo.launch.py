@@ -20,8 +20,9 @@ What ``make run`` shows, as a ROS 2 launch file::
     ros2 launch manip_dynamics demo.launch.py
     ros2 launch manip_dynamics demo.launch.py robot:=ur5 namespace:=right
 
-Three nodes in ``namespace``: ``dynamics_node`` on ``config/demo_<robot>.yaml``
-(friction set, ``acceleration_source: topic``), ``demo_joint_states`` (a smooth
+Three nodes in ``namespace``: ``dynamics_node`` on ``config/<robot>.yaml`` with the
+demo's overrides ``config/demo_<robot>.yaml`` (friction set, ``acceleration_source:
+topic``, contact thresholds), ``demo_joint_states`` (a smooth
 trajectory of that robot on ``joint_states`` at ``rate`` Hz, its analytic
 accelerations on ``dynamics_node/reference_acceleration`` and a switched wrench
 on ``dynamics_node/external_wrench``), so that every term of tau is non-zero,
@@ -47,13 +48,16 @@ PACKAGE = 'manip_dynamics'
 def generate_launch_description():
     """Return the launch arguments and the three nodes of the demo."""
     namespace = LaunchConfiguration('namespace')
-    # share/manip_dynamics/config/demo_<robot>.yaml, by concatenation (see dynamics.launch.py).
-    demo_config = [PathJoinSubstitution([FindPackageShare(PACKAGE), 'config']), '/demo_',
-                   LaunchConfiguration('robot'), '.yaml']
+    # share/manip_dynamics/config/<robot>.yaml and demo_<robot>.yaml, by concatenation
+    # (see dynamics.launch.py).
+    config = PathJoinSubstitution([FindPackageShare(PACKAGE), 'config'])
+    robot_config = [config, '/', LaunchConfiguration('robot'), '.yaml']
+    demo_config = [config, '/demo_', LaunchConfiguration('robot'), '.yaml']
     arguments = [
         DeclareLaunchArgument(
             'robot', default_value='panda', choices=['panda', 'ur5'],
-            description='robot of the demo: panda or ur5 (serves config/demo_<robot>.yaml)'),
+            description='robot of the demo: panda or ur5 (serves config/<robot>.yaml with '
+            'config/demo_<robot>.yaml)'),
         DeclareLaunchArgument(
             'namespace', default_value='', description='namespace of the three nodes'),
         DeclareLaunchArgument(
@@ -71,7 +75,7 @@ def generate_launch_description():
         namespace=namespace,
         # Handed to the node itself, so that a robot without a demo config stops it with a
         # configuration error instead of serving the defaults (see dynamics.launch.py).
-        ros_arguments=['--params-file', demo_config],
+        ros_arguments=['--params-file', robot_config, '--params-file', demo_config],
         output='screen',
     )
     source = Node(
@@ -81,7 +85,7 @@ def generate_launch_description():
         namespace=namespace,
         arguments=['--robot', LaunchConfiguration('robot'), '--rate', LaunchConfiguration('rate'),
                    '--node', 'dynamics_node', '--reference-acceleration',
-                   '--config', demo_config],
+                   '--config', robot_config, '--config', demo_config],
         output='screen',
     )
     view = Node(

@@ -25,7 +25,7 @@ Examples::
 Arguments (``ros2 launch manip_dynamics dynamics.launch.py --show-args``):
 
 * ``robot`` (panda): serves ``config/<robot>.yaml`` of this package's share
-  directory (panda, ur5, or a demo config such as demo_panda);
+  directory (panda or ur5);
 * ``params_file`` (that robot config): a parameter file to serve instead;
   key it ``/**/dynamics_node:`` (or by the full node name) so that it applies
   in any namespace;
@@ -64,8 +64,7 @@ def generate_launch_description():
     arguments = [
         DeclareLaunchArgument(
             'robot', default_value='panda',
-            description='robot whose config/<robot>.yaml to serve: panda, ur5, demo_panda, '
-            'demo_ur5'),
+            description='robot whose config/<robot>.yaml to serve: panda or ur5'),
         DeclareLaunchArgument(
             'params_file', default_value=robot_config,
             description='parameter file to serve (default: config/<robot>.yaml of this '

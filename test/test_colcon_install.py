@@ -53,9 +53,8 @@ from trajectory_msgs.msg import JointTrajectoryPoint
 
 from checks import assert_allclose
 from manip_dynamics import DynamicsModel
-from manip_dynamics.core.friction import Friction
 from manip_dynamics.core.robot_model import urdf_path_from_robot_name
-from manip_dynamics.demo.launcher import node_parameters
+from manip_dynamics.node.config import load_config
 from ros_harness import Probe
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -233,8 +232,7 @@ def test_ros2_run_path_serves_torques(built, tmp_path):
 LAUNCH_CASES = [
     ('dynamics.launch.py', {}),
     ('dynamics.launch.py', {'robot': 'ur5', 'namespace': 'left'}),
-    ('dynamics.launch.py', {'robot': 'demo_panda'}),
-    ('dynamics.launch.py', {'robot': 'demo_ur5', 'use_robot_description_topic': 'true'}),
+    ('dynamics.launch.py', {'robot': 'ur5', 'use_robot_description_topic': 'true'}),
     ('demo.launch.py', {}),
     ('demo.launch.py', {'robot': 'ur5', 'namespace': 'right'}),
 ]
@@ -300,7 +298,8 @@ def test_launch_command_serves_in_a_namespace(built, tmp_path):
     """dynamics.launch.py's command line, run: the /**/ file applies in /<ns>, the flag too.
 
     The command is the one resolved from the installed launch file for
-    robot:=demo_panda namespace:=<ns> use_robot_description_topic:=true. The
+    params_file:=<share>/config/demo_panda.yaml namespace:=<ns>
+    use_robot_description_topic:=true (the demo's overrides alone, on the defaults). The
     node must take the URDF from /<ns>/robot_description (a Panda with a
     heavier link 5, which robot_model: panda would not give), and apply the
     file's friction and acceleration_source: topic (B qdd from
@@ -311,18 +310,15 @@ def test_launch_command_serves_in_a_namespace(built, tmp_path):
     ns = f'launch_{os.getpid()}'
     description = launch_model.load_launch_file(
         os.path.join(prefix, 'share', PACKAGE, 'launch', 'dynamics.launch.py'))
+    overrides = os.path.join(prefix, 'share', PACKAGE, 'config', 'demo_panda.yaml')
     _, nodes = launch_model.resolve(description, {PACKAGE: prefix}, {
-        'robot': 'demo_panda', 'namespace': ns, 'use_robot_description_topic': 'true'},
+        'params_file': overrides, 'namespace': ns, 'use_robot_description_topic': 'true'},
         str(tmp_path))
     node = InstalledNode(nodes[0].argv, sourced_environment(install), tmp_path)
 
-    config = node_parameters(os.path.join(prefix, 'share', PACKAGE, 'config',
-                                          'demo_panda.yaml'))
+    friction = load_config([overrides]).friction
     urdf = modified_panda_urdf()
-    model = DynamicsModel.from_urdf(urdf, joints=config['joints'],
-                                    locked_joint_positions=config['locked_joint_positions'])
-    friction = Friction(config['friction']['viscous'], config['friction']['coulomb'],
-                        config['friction']['sign_epsilon'])
+    model = DynamicsModel.from_urdf(urdf)
     q = np.array([0.1, -0.4, 0.2, -2.0, 0.1, 1.6, 0.7])
     qd = np.linspace(-0.3, 0.3, 7)
     qdd = np.linspace(0.5, -0.5, 7)

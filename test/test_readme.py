@@ -19,26 +19,28 @@ Every topic the node publishes or subscribes appears in the README's topic table
 its type and direction, and vice versa. The parameter schema
 (manip_dynamics/node/dynamics_node_parameters.yaml) is the source of the parameters: the
 README's table is generated from it, the node declares exactly its parameters with their
-descriptors and defaults, and config/*.yaml set every one of them, field by field.
+descriptors and defaults, config/reference.yaml is generated from it, and the robot and
+demo configs hold only what they change.
 """
 
 import difflib
-import glob
 import os
 import re
 
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
-import yaml
 
 from manip_dynamics import DynamicsModel
+from manip_dynamics.node import params_files
 from manip_dynamics.node import validators
+from manip_dynamics.node.config import load_config
 from manip_dynamics.node.dynamics_node import DynamicsNode
 from manip_dynamics.node.parameter_docs import generate_parameter_library
 from manip_dynamics.node.parameter_docs import README_BEGIN
 from manip_dynamics.node.parameter_docs import README_END
 from manip_dynamics.node.parameter_docs import readme_table
+from manip_dynamics.node.parameter_docs import reference_config
 from manip_dynamics.node.parameters import PARAMETER_TYPES
 from manip_dynamics.node.schema import Schema
 from manip_dynamics.node.validators import resolve_default
@@ -174,65 +176,52 @@ def test_every_parameter_has_a_description(nodes):
             assert node.describe_parameter(name).description, name
 
 
-def config_entries(path):
-    """Return {dotted name: (value, comment)} of a --params-file, comments included."""
+#: What a robot config sets although it may be the default: the robot it is for.
+ROBOT_KEYS = {'robot_model', 'joints', 'end_effector_frame'}
+
+
+@pytest.mark.parametrize('robot', ['panda', 'ur5'])
+def test_configs_hold_only_what_they_change(robot):
+    """<robot>.yaml sets the robot and only values away from the defaults; demo_<robot>.yaml
+    only values away from <robot>.yaml's; both load as the node loads them."""
+    plain = os.path.join(REPO, 'config', f'{robot}.yaml')
+    demo = os.path.join(REPO, 'config', f'demo_{robot}.yaml')
+    base = load_config([plain])
+    assert not base.unknown, f'{plain}: not parameters of the schema: {base.unknown}'
+    for name, value in base.values.items():
+        spec = SCHEMA.spec(name)
+        default = validators.resolve_default(spec, base.model)
+        if name not in ROBOT_KEYS:
+            assert spec.typed(value) != spec.typed(default), \
+                f'{plain}: {name} is the default ({value!r}): leave it out'
+    both = load_config([plain, demo])
+    assert not both.unknown, both.unknown
+    for name, value in params_files.node_values([params_files.read(demo)[0]],
+                                                '/dynamics_node').items():
+        before = base.params
+        for part in name.split('.'):
+            before = getattr(before, part)
+        assert SCHEMA.spec(name).typed(value) != before, \
+            f'{demo}: {name} is what {robot}.yaml gives already: leave it out'
+    assert both.params.acceleration_source == 'topic', 'the demo source sends qdd'
+    assert all(v > 0 for v in both.params.contact.torque_thresholds), 'the push shows'
+    assert all(v > 0 for v in both.friction.viscous) and all(v > 0 for v in both.friction.coulomb)
+    assert base.params.acceleration_source == 'zero' and not any(base.friction.viscous), \
+        f'{robot}.yaml must stay the clean starting point'
+
+
+def test_reference_config_is_generated_from_the_schema():
+    """config/reference.yaml is what the schema renders (`make docs`) and loads as it is."""
+    path = os.path.join(REPO, 'config', 'reference.yaml')
     with open(path, encoding='utf-8') as stream:
         text = stream.read()
-    (key, section), = yaml.safe_load(text).items()
-    assert key == '/**/dynamics_node', f'{path}: keyed {key!r}: it would not apply in a namespace'
-    comments = {}
-    stack = []
-    for line in text.splitlines():
-        match = re.match(r'^( *)([A-Za-z_][\w]*):\s*([^#]*?)\s*(?:#\s*(.*))?$', line)
-        if not match:
-            continue
-        indent = len(match.group(1))
-        while stack and stack[-1][0] >= indent:
-            stack.pop()
-        stack.append((indent, match.group(2)))
-        comments['.'.join(k for _, k in stack if k != 'ros__parameters')] = match.group(4) or ''
-    flat = {}
-
-    def walk(tree, prefix):
-        for k, v in tree.items():
-            if isinstance(v, dict):
-                walk(v, f'{prefix}{k}.')
-            else:
-                flat[f'{prefix}{k}'] = v
-    walk(section['ros__parameters'], '')
-    return {n: (v, comments.get(n, '')) for n, v in flat.items()}
-
-
-#: What a demo config may set away from the schema's default (so that every term shows).
-DEMO_CHOICES = {'acceleration_source', 'friction.sign_epsilon'}
-
-
-@pytest.mark.parametrize('config', sorted(os.path.basename(p) for p in
-                                          glob.glob(os.path.join(REPO, 'config', '*.yaml'))))
-def test_configs_match_the_schema_field_by_field(config):
-    """config/*.yaml set every parameter (and only those) with a valid value, the unit the
-    schema gives in brackets, and the schema's default wherever the model does not decide
-    (a demo config may also choose DEMO_CHOICES)."""
-    entries = config_entries(os.path.join(REPO, 'config', config))
-    names = {SCHEMA.spec(n).name if SCHEMA.spec(n) else n for n in entries}
-    wanted = {spec.name for spec in SCHEMA.specs if not spec.is_pattern}
-    assert wanted <= names, f'{config} lacks {sorted(wanted - names)}'
-    unknown = sorted(n for n in entries if SCHEMA.spec(n) is None)
-    assert not unknown, f'{config}: not parameters of the schema: {unknown}'
-    model = DynamicsModel.from_robot_name(entries['robot_model'][0],
-                                          joints=entries['joints'][0])
-    values = {n: v for n, (v, _) in entries.items()}
-    context = validators.Context(model.joint_names, values)
-    for name, (value, comment) in entries.items():
-        spec = SCHEMA.spec(name)
-        SCHEMA.check(name, value, context)
-        if spec.unit:
-            assert comment.endswith(f'[{spec.unit}]'), f'{config}: {name}: unit [{spec.unit}]'
-        chosen = DEMO_CHOICES if config.startswith('demo_') else set()
-        if not spec.is_pattern and name != 'robot_model' and name not in chosen and \
-                not validators.is_model_derived(spec):
-            assert spec.typed(value) == spec.default, \
-                f'{config}: {name} = {value!r}, the schema default is {spec.default!r}'
+    assert text == reference_config(SCHEMA), 'config/reference.yaml is stale; run `make docs`'
+    loaded = load_config([path])
+    assert not loaded.unknown
+    names = set(loaded.values)
+    assert names == {spec.name for spec in SCHEMA.specs if not spec.is_pattern}
+    for spec in SCHEMA.specs:
+        assert spec.description.split()[0] in text, spec.name
 
 
 def test_schema_is_valid_generate_parameter_library_input():

@@ -68,13 +68,13 @@ from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
-import yaml
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.model import DynamicsModel
-from manip_dynamics.demo.launcher import LaunchError
 from manip_dynamics.demo.plant import DEFAULT_PUSH
 from manip_dynamics.demo.plant import DemoEfforts
+from manip_dynamics.node.params_files import namespace_of
+from manip_dynamics.node.params_files import node_fqn
 from manip_dynamics.node.runtime import run_node
 from manip_dynamics.node.runtime import spin
 from manip_dynamics.node.runtime import tool_main
@@ -256,8 +256,10 @@ def parse_args(argv):
     parser.add_argument('--reference-acceleration', action='store_true',
                         help='also publish the analytic qdd on <node>/reference_acceleration '
                         '(for acceleration_source: topic)')
-    parser.add_argument('--config', help="dynamics_node's parameter file: serve its model "
-                        'and publish the efforts such an arm would measure (see above)')
+    parser.add_argument('--config', action='append',
+                        help="dynamics_node's parameter file: serve its model and publish "
+                        'the efforts such an arm would measure (see above); repeat it for '
+                        'several files, applied in order as the node applies them')
     parser.add_argument('--push', type=float, default=DEFAULT_PUSH,
                         help='with --config: force of the unannounced push [N] (default '
                         f'{DEFAULT_PUSH:g}; 0: none)')
@@ -272,11 +274,16 @@ def parse_args(argv):
     return args
 
 
-def load_efforts(args):
-    """Return the DemoEfforts of --config, or None without it."""
+def load_efforts(args, argv=()):
+    """Return the DemoEfforts of --config, or None without it.
+
+    The config's sections are those that apply to ``--node`` in this command line's
+    namespace (``-r __ns:=NS``), the node the source feeds.
+    """
     if not args.config:
         return None
-    return DemoEfforts(args.config, args.push, args.wrench_on, args.wrench_off)
+    fqn = node_fqn(namespace_of(argv), args.node)
+    return DemoEfforts(args.config, args.push, args.wrench_on, args.wrench_off, fqn)
 
 
 def load_model(args):
@@ -294,9 +301,9 @@ def main(args=None):
 
 def _start(argv, options):
     try:
-        efforts = load_efforts(options)
+        efforts = load_efforts(options, argv)
         model = efforts.model if efforts is not None else load_model(options)
-    except (DynamicsError, LaunchError, OSError, yaml.YAMLError) as err:
+    except (DynamicsError, OSError) as err:
         print(f'demo_joint_states: {err}', file=sys.stderr)
         return 2
     return _run(argv, model, options, efforts)

@@ -17,21 +17,22 @@
 
 What ``make run`` starts. Three child processes, with this Python:
 
-1. ``dynamics_node --ros-args --params-file <file>``, the file being
-   ``demo_<robot>.yaml`` (every term of tau non-zero: friction set,
-   ``acceleration_source: topic``), else ``<robot>.yaml`` (always with
+1. ``dynamics_node --ros-args --params-file <robot>.yaml --params-file
+   demo_<robot>.yaml``, the demo's overrides on the robot's config (every term of
+   tau non-zero: friction set, ``acceleration_source: topic``; only the first with
    ``--plain-config``), taken from the source tree's ``config/``, else from the
    package's share directory (found through the ament index after sourcing a
    colcon install, or under this Python's prefix after a pip install);
-2. ``demo_joint_states`` on the model that file names (robot_model,
+2. ``demo_joint_states`` on the model those files name (robot_model,
    urdf_path or robot_description, and joints), at ``--rate`` Hz, also
    publishing its analytic accelerations on ``dynamics_node/reference_acceleration``
    when the node's acceleration_source is ``topic``;
 3. ``dynamics_live_view``, printing to this process's standard output (a
    table redrawn in place on a terminal, plain blocks otherwise).
 
-With ``--namespace NS`` all three run in /NS (the parameters are then keyed
-by /NS/dynamics_node, so a file keyed ``dynamics_node:`` applies too).
+With ``--namespace NS`` all three run in /NS; the files' sections that apply to
+/NS/dynamics_node are merged as rcl merges them (a file keyed ``dynamics_node:``
+reaches only the root namespace, so it is refused there).
 Ctrl-C or SIGTERM stops them in order, source, view, node, each with
 SIGTERM, and exits 0 once every one has stopped cleanly. If one of them
 exits by itself, the others are stopped, the one that exited is named and
@@ -51,9 +52,9 @@ import sys
 import tempfile
 import time
 
-import yaml
-
 import manip_dynamics
+from manip_dynamics.core.errors import ConfigurationError
+from manip_dynamics.node import params_files
 
 PACKAGE = 'manip_dynamics'
 NODE_NAME = 'dynamics_node'
@@ -87,39 +88,50 @@ def config_directories():
     yield os.path.join(sys.prefix, 'share', PACKAGE, 'config')
 
 
-def find_config(robot, demo=True):
-    """Return the path of the config to serve for ``robot``; raise LaunchError if none.
+def find_configs(robot, demo=True):
+    """Return the params files to serve for ``robot``; raise LaunchError if there is none.
 
     Args:
-        robot: Name of the robot: ``<robot>.yaml`` (``demo_<robot>.yaml`` first
-            with ``demo``) in the first directory of :func:`config_directories`
-            holding one.
-        demo: Prefer the demo config, which sets every term of tau.
+        robot: Name of the robot: ``<robot>.yaml`` in the first directory of
+            :func:`config_directories` holding one.
+        demo: Also serve the demo's overrides, ``demo_<robot>.yaml`` beside it (every
+            term of tau set), after the robot's file.
     """
-    names = ([f'{DEMO_PREFIX}{robot}.yaml'] if demo else []) + [f'{robot}.yaml']
     searched = []
     for directory in config_directories():
-        for name in names:
-            path = os.path.join(directory, name)
-            if os.path.isfile(path):
-                return path
+        path = os.path.join(directory, f'{robot}.yaml')
+        if os.path.isfile(path):
+            overrides = os.path.join(directory, f'{DEMO_PREFIX}{robot}.yaml')
+            return [path] + ([overrides] if demo and os.path.isfile(overrides) else [])
         searched.append(directory)
-    available = sorted({os.path.splitext(f)[0].removeprefix(DEMO_PREFIX) for d in searched
-                        if os.path.isdir(d) for f in os.listdir(d) if f.endswith('.yaml')})
+    available = sorted({os.path.splitext(f)[0] for d in searched if os.path.isdir(d)
+                        for f in os.listdir(d) if f.endswith('.yaml')
+                        and not f.startswith(DEMO_PREFIX) and f != 'reference.yaml'})
     raise LaunchError(f'no config for robot {robot!r} in {", ".join(searched)}'
                       + (f'; available: {", ".join(available)}' if available else ''))
 
 
-def node_parameters(config):
-    """Return dynamics_node's ros__parameters from a --params-file."""
-    with open(config, encoding='utf-8') as stream:
-        content = yaml.safe_load(stream) or {}
-    for key, value in content.items():
-        name = str(key).rstrip('/').rsplit('/', 1)[-1]
-        if name in (NODE_NAME, '**') and isinstance(value, dict) and \
-                'ros__parameters' in value:
-            return value['ros__parameters'] or {}
-    raise LaunchError(f'{config}: no {NODE_NAME}: ros__parameters: section')
+def node_parameters(configs, fqn=f'/{NODE_NAME}'):
+    """Return the parameters params files give dynamics_node ``fqn``, merged as rcl does.
+
+    Args:
+        configs: The --params-file paths, in command-line order.
+        fqn: The node's fully qualified name.
+
+    Returns:
+        {dotted parameter name: value} (see :func:`manip_dynamics.node.params_files.node_values`).
+
+    Raises:
+        LaunchError: a file cannot be read, or none of its sections applies to ``fqn``.
+    """
+    try:
+        files = [params_files.read(config)[0] for config in configs]
+    except ConfigurationError as err:
+        raise LaunchError(str(err)) from None
+    for info in params_files.unmatched_files(files, fqn):
+        raise LaunchError(f'{info.path}: none of its sections {info.keys} applies to {fqn}; '
+                          f'key it /**/{NODE_NAME}: (any namespace)')
+    return params_files.node_values(files, fqn)
 
 
 def source_options(parameters, directory, acceleration_source=None):
@@ -207,7 +219,9 @@ def parse_args(argv):
     parser.add_argument('--plain-config', action='store_true',
                         help='serve config/<robot>.yaml, the starting point for real robots '
                         '(no friction, acceleration_source zero), not the demo one')
-    parser.add_argument('--config', help='a --params-file to serve instead of the robot one')
+    parser.add_argument('--config', action='append',
+                        help='a --params-file to serve instead of the robot ones (repeat it '
+                        'for several, applied in order)')
     parser.add_argument('--namespace', default='', help='run all three in this namespace')
     parser.add_argument('--rate', type=float, default=500.0,
                         help='joint states per second [Hz] (default 500)')
@@ -220,19 +234,13 @@ def parse_args(argv):
 
 def start(args, directory, children):
     """Start node, view and source, appending each to ``children`` as it starts."""
-    config = args.config or find_config(args.robot, demo=not args.plain_config)
-    parameters = node_parameters(config)
+    configs = args.config or find_configs(args.robot, demo=not args.plain_config)
     namespace = args.namespace.strip('/')
+    parameters = node_parameters(configs, f'/{namespace}/{NODE_NAME}' if namespace
+                                 else f'/{NODE_NAME}')
     ros_args = ['--ros-args'] + (['-r', f'__ns:=/{namespace}'] if namespace else [])
-    params_file = config
-    if namespace:
-        # A file keyed 'dynamics_node:' does not reach /NS/dynamics_node.
-        params_file = os.path.join(directory, 'parameters.yaml')
-        with open(params_file, 'w', encoding='utf-8') as stream:
-            yaml.safe_dump({f'/{namespace}/{NODE_NAME}': {'ros__parameters': parameters}},
-                           stream)
-    say(f'serving {config}' + (f' in /{namespace}' if namespace else ''))
-    node_args = ros_args + ['--params-file', params_file]
+    say(f'serving {" + ".join(configs)}' + (f' in /{namespace}' if namespace else ''))
+    node_args = ros_args + [arg for config in configs for arg in ('--params-file', config)]
     if args.acceleration_source:
         node_args += ['-p', f'acceleration_source:={args.acceleration_source}']
     source_args = source_options(parameters, directory, args.acceleration_source)
@@ -240,8 +248,9 @@ def start(args, directory, children):
     children.append(Child('dynamics_live_view', f'{PACKAGE}.demo.live_view',
                           ['--refresh', str(args.refresh), '--node', NODE_NAME] + ros_args))
     children.append(Child('demo_joint_states', f'{PACKAGE}.demo.demo_source',
-                          source_args + ['--rate', str(args.rate), '--node', NODE_NAME,
-                                         '--config', config] + ros_args))
+                          source_args + ['--rate', str(args.rate), '--node', NODE_NAME]
+                          + [arg for config in configs for arg in ('--config', config)]
+                          + ros_args))
 
 
 def supervise(children, stop):
@@ -278,7 +287,7 @@ def main(argv=None):
         with tempfile.TemporaryDirectory(prefix='dynamics_demo_') as directory:
             try:
                 start(args, directory, children)
-            except (LaunchError, OSError, yaml.YAMLError) as err:
+            except (LaunchError, OSError) as err:
                 say(str(err))
                 for child in reversed(children):
                     child.stop()

@@ -32,55 +32,11 @@ nothing else), and ``~/contact`` rises with it when the config sets thresholds.
 
 import numpy as np
 
-from manip_dynamics.core.errors import ConfigurationError
-from manip_dynamics.core.friction import Friction
-from manip_dynamics.demo.launcher import node_parameters
-from manip_dynamics.node.served_model import load_from_parameters
-from manip_dynamics.node.served_model import SOURCE_PARAMETERS
+from manip_dynamics.node.config import DEFAULT_FQN
+from manip_dynamics.node.config import load_config
 
 #: Default force of the unannounced push [N] (the hand pressing down on a table).
 DEFAULT_PUSH = 15.0
-
-
-def _locked_positions(parameters):
-    locked = parameters.get('locked_joint_positions') or {}
-    return {str(name): float(value) for name, value in locked.items()}
-
-
-def model_from_parameters(parameters):
-    """Return the DynamicsModel a dynamics_node with these ros__parameters serves.
-
-    The model source is chosen as the node chooses it (served_model.load_from_parameters).
-
-    Raises:
-        ConfigurationError: the model cannot be built, or the parameters wait for the
-            robot_description topic (the demo needs the URDF itself).
-    """
-    sources = {name: parameters.get(name) for name in SOURCE_PARAMETERS}
-    sources['robot_model'] = sources['robot_model'] or 'panda'
-    options = {'joints': parameters.get('joints') or None,
-               'locked_joint_positions': _locked_positions(parameters),
-               'end_effector_frame': parameters.get('end_effector_frame') or None,
-               'armature': parameters.get('armature') or None}
-    model = load_from_parameters(sources, options)
-    if model is None:
-        raise ConfigurationError('the config waits for the robot_description topic; the demo '
-                                 'needs robot_model, urdf_path or robot_description')
-    if parameters.get('gravity') is not None:
-        model.gravity = [float(v) for v in parameters['gravity']]
-    payload = parameters.get('payload') or {}
-    if float(payload.get('mass', 0.0)) > 0.0:
-        model.set_payload(float(payload['mass']), payload.get('com', (0.0, 0.0, 0.0)),
-                          payload.get('inertia', (0.0,) * 6))
-    return model
-
-
-def friction_from_parameters(parameters, n):
-    """Return the Friction of these ros__parameters for an n-joint model."""
-    friction = parameters.get('friction') or {}
-    return Friction(friction.get('viscous') or np.zeros(n),
-                    friction.get('coulomb') or np.zeros(n),
-                    float(friction.get('sign_epsilon', 0.0)))
 
 
 def push_is_on(t, on=2.0, off=2.0):
@@ -100,16 +56,22 @@ class DemoEfforts:
     """The joint torques an arm with the node's model would measure (see the module doc).
 
     Args:
-        config: dynamics_node's parameter file.
+        config: dynamics_node's params file, or a list of them (applied in order).
         push: Force of the unannounced push [N] (0: none).
         wrench_on: Seconds the known wrench is on per cycle [s].
         wrench_off: Seconds it is off [s].
+        fqn: The name of the node the file configures (its sections are matched
+            against it, as rcl matches them).
+
+    Raises:
+        ConfigurationError: the file does not configure a model the demo can serve.
     """
 
-    def __init__(self, config, push=DEFAULT_PUSH, wrench_on=2.0, wrench_off=2.0):
-        parameters = node_parameters(config)
-        self.model = model_from_parameters(parameters)
-        self.friction = friction_from_parameters(parameters, self.model.n)
+    def __init__(self, config, push=DEFAULT_PUSH, wrench_on=2.0, wrench_off=2.0,
+                 fqn=DEFAULT_FQN):
+        loaded = load_config([config] if isinstance(config, str) else config, fqn)
+        self.model = loaded.model
+        self.friction = loaded.friction
         self.push = float(push)
         self.cycle = (float(wrench_on), float(wrench_off))
         self._h_push = np.array([0.0, 0.0, -self.push, 0.0, 0.0, 0.0])

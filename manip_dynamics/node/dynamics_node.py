@@ -69,6 +69,8 @@ from manip_dynamics.node.health import SampleStats
 from manip_dynamics.node.inputs import ReferenceLatch
 from manip_dynamics.node.inputs import Rejection
 from manip_dynamics.node.inputs import WrenchLatch
+from manip_dynamics.node.model_source import load_from_parameters
+from manip_dynamics.node.model_source import SOURCE_PARAMETERS
 from manip_dynamics.node.outputs import OUTPUT_QOS
 from manip_dynamics.node.outputs import OutputSet
 from manip_dynamics.node.parameters import AtomicParameterService
@@ -160,17 +162,15 @@ class DynamicsNode(Node):
     def _load_model(self):
         """Declare the parameters around loading the model; return the ServedModel or None."""
         parameters = self.parameters
-        parameters.declare(served_model.SOURCE_PARAMETERS, None)
-        sources = {name: self.get_parameter(name).value
-                   for name in served_model.SOURCE_PARAMETERS}
-        model = served_model.load_from_parameters(sources,
-                                                  served_model.model_options(parameters))
+        parameters.declare(SOURCE_PARAMETERS, None)
+        sources = {name: self.get_parameter(name).value for name in SOURCE_PARAMETERS}
+        model = load_from_parameters(sources, served_model.model_options(parameters))
         parameters.check_start_up(model)
         served = None
         if model is not None:
             served = ServedModel(model, parameters.override('command_joints'))
         rest = [s.name for s in parameters.schema.specs
-                if s.name not in served_model.SOURCE_PARAMETERS]
+                if s.name not in SOURCE_PARAMETERS]
         parameters.declare(rest, model)
         snapshot = parameters.finish()
         if served is not None:

@@ -16,12 +16,14 @@
 
 ::
 
-    python -m manip_dynamics.node.parameter_docs --readme README.md    # `make docs`
+    python -m manip_dynamics.node.parameter_docs --readme README.md \
+        --reference config/reference.yaml                               # `make docs`
     python -m manip_dynamics.node.parameter_docs --generate-parameter-library
 
-The README's parameter table is generated (between two marker comments) so that names,
-types, defaults, units, allowed values, access and descriptions cannot drift from the
-schema; a test checks it is current.
+The parameter table (between two marker comments) and ``config/reference.yaml`` (every
+parameter at its default, each with its description, unit, allowed values and access,
+a params file the node accepts as it is) are generated so that they cannot drift from
+the schema; tests check both are current.
 """
 
 import argparse
@@ -128,6 +130,69 @@ def rewrite_readme(path, schema):
     return new != text
 
 
+REFERENCE_HEADER = """\
+# dynamics_node: every parameter at its default value, with its unit, allowed values and
+# access. Generated from manip_dynamics/node/dynamics_node_parameters.yaml by `make docs`;
+# do not edit by hand. A params file of yours holds only what it changes (see
+# config/panda.yaml): copy the lines you need from here.
+#   read-only: fixed at start-up; runtime: `ros2 param set` while the node serves.
+#   []: the default the model gives (e.g. joints: the URDF's arm chain).
+"""
+
+
+def _yaml_value(value):
+    text = yaml.safe_dump(list(value) if isinstance(value, tuple) else value,
+                          default_flow_style=True, allow_unicode=True, width=10 ** 6)
+    return text.strip().removesuffix('...').strip()
+
+
+def _comment(text, indent, width=92):
+    words, lines, line = text.split(), [], ''
+    for word in words:
+        if line and len(indent) + 2 + len(line) + 1 + len(word) > width:
+            lines.append(line)
+            line = word
+        else:
+            line = f'{line} {word}' if line else word
+    lines.append(line)
+    return [f'{indent}# {line}' for line in lines]
+
+
+def reference_config(schema):
+    """Return config/reference.yaml: every parameter at its default, fully commented."""
+    indent = '    '
+    lines = REFERENCE_HEADER.splitlines() + ['/**/dynamics_node:', '  ros__parameters:']
+    for spec in schema.specs:
+        unit = f' [{spec.unit}]' if spec.unit else ''
+        access = 'read-only' if spec.read_only else 'runtime'
+        allowed = allowed_text(spec).replace('`', '')
+        derived = custom.describe_default(spec).replace('`', '')
+        about = f'{spec.description}{unit}. {_type_cell(spec)}, {access}' + \
+            (f'; allowed: {allowed}.' if allowed != 'any' else '.')
+        if derived and spec.default in ('', (), None):
+            about += f' Default: {derived}.'
+        lines += _comment(about, indent)
+        if spec.is_pattern:
+            example = f'{spec.prefix}<joint>'
+            lines.append(f'{indent}# {example}: 0.0   (one line per joint to lock)')
+        else:
+            lines.append(f'{indent}{spec.name}: {_yaml_value(spec.default)}')
+    return '\n'.join(lines) + '\n'
+
+
+def rewrite_file(path, text):
+    """Write ``text`` to ``path`` unless it holds it already; return True if it changed."""
+    try:
+        with open(path, encoding='utf-8') as stream:
+            if stream.read() == text:
+                return False
+    except FileNotFoundError:
+        pass
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write(text)
+    return True
+
+
 def generate_parameter_library(schema):
     """Return the schema in generate_parameter_library's own syntax (a dict for YAML).
 
@@ -159,6 +224,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(prog='python -m manip_dynamics.node.parameter_docs',
                                      description=__doc__.split('\n')[0])
     parser.add_argument('--readme', help='rewrite the parameter table of this README')
+    parser.add_argument('--reference', help='rewrite this generated reference params file')
     parser.add_argument('--generate-parameter-library', action='store_true',
                         help="print the schema in generate_parameter_library's syntax")
     args = parser.parse_args(argv)
@@ -166,6 +232,9 @@ def main(argv=None):
     if args.readme:
         changed = rewrite_readme(args.readme, schema)
         print(f'{args.readme}: parameter table {"rewritten" if changed else "up to date"}')
+    if args.reference:
+        changed = rewrite_file(args.reference, reference_config(schema))
+        print(f'{args.reference}: {"rewritten" if changed else "up to date"}')
     if args.generate_parameter_library:
         yaml.safe_dump(generate_parameter_library(schema), sys.stdout, sort_keys=False,
                        allow_unicode=True)

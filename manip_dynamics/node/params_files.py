@@ -32,6 +32,7 @@ import yaml
 from manip_dynamics.core.errors import ConfigurationError
 
 PARAMS_FILE = '--params-file'
+PARAMETERS_KEY = 'ros__parameters'
 
 
 class ParamsFile:
@@ -41,12 +42,14 @@ class ParamsFile:
         path: The path the user gave.
         keys: Its top-level node-name keys (e.g. '/**/dynamics_node').
         coerced: Names of the arrays whose integers were read as doubles.
+        sections: [(node key, ros__parameters)] in the file's order (see :func:`sections`).
     """
 
-    def __init__(self, path, keys, coerced):
+    def __init__(self, path, keys, coerced, sections=()):
         self.path = path
         self.keys = keys
         self.coerced = coerced
+        self.sections = list(sections)
 
 
 def _kind(value):
@@ -110,9 +113,78 @@ def read(path):
     coerced = []
     try:
         fixed = _doubles(document, '', coerced)
+        found = sections(fixed)
     except ConfigurationError as err:
         raise ConfigurationError(f'params file {path}: {err}') from None
-    return ParamsFile(path, [str(k) for k in document], coerced), (fixed if coerced else None)
+    return ParamsFile(path, [key for key, _ in found], coerced, found), \
+        (fixed if coerced else None)
+
+
+def sections(document):
+    """Return the node sections of a params-file document: [(node key, ros__parameters)].
+
+    A node key is the path of mappings down to ``ros__parameters`` joined by '/' (rcl
+    accepts ``left: {dynamics_node: {ros__parameters: ...}}`` as ``left/dynamics_node``).
+
+    Raises:
+        ConfigurationError: a section without a ``ros__parameters:`` mapping.
+    """
+    found = []
+
+    def walk(tree, path):
+        for key, value in tree.items():
+            name = f'{path}/{key}' if path else str(key)
+            if key == PARAMETERS_KEY:
+                if not path:
+                    raise ConfigurationError(f'{PARAMETERS_KEY}: at the top level; put it under '
+                                             'a node name (e.g. /**/dynamics_node:)')
+                if value is not None and not isinstance(value, dict):
+                    raise ConfigurationError(f"section '{path}': {PARAMETERS_KEY} must be a "
+                                             'mapping of parameter names to values')
+                found.append((path, value or {}))
+            elif isinstance(value, dict) and value:
+                walk(value, name)
+            else:
+                section = path or name
+                found_here = f" ('{key}' is directly under it)" if path else ''
+                raise ConfigurationError(
+                    f"section '{section}' has no {PARAMETERS_KEY}: mapping{found_here}; put "
+                    f'the parameters under {section}: {PARAMETERS_KEY}:')
+    walk(document, '')
+    return found
+
+
+def flatten(tree, prefix=''):
+    """Return ros__parameters as {dotted name: value}: nested and dotted keys alike."""
+    flat = {}
+    for key, value in tree.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            flat.update(flatten(value, f'{name}.'))
+        else:
+            flat[name] = value
+    return flat
+
+
+def node_values(files, fqn):
+    """Return the parameters that apply to the node ``fqn``, merged as rcl merges them.
+
+    Every section whose key matches ``fqn`` applies, in the order of the files and of
+    the sections in each file; a later value of a parameter replaces an earlier one.
+
+    Args:
+        files: :class:`ParamsFile` objects (from :func:`read`), in command-line order.
+        fqn: The node's fully qualified name, e.g. ``/left/dynamics_node``.
+
+    Returns:
+        {dotted parameter name: value}.
+    """
+    values = {}
+    for info in files:
+        for key, parameters in info.sections:
+            if key_matches(key, fqn):
+                values.update(flatten(parameters))
+    return values
 
 
 def _override(rule):
@@ -192,3 +264,20 @@ def key_matches(key, fqn):
 def unmatched_files(files, fqn):
     """Return the files none of whose keys applies to the node ``fqn``."""
     return [f for f in files if not any(key_matches(k, fqn) for k in f.keys)]
+
+
+def namespace_of(argv):
+    """Return the namespace a command line's ``-r __ns:=NS`` gives its node ('/' if none)."""
+    argv = list(argv)
+    namespace = '/'
+    for i, arg in enumerate(argv[:-1]):
+        if arg in ('-r', '--remap') and argv[i + 1].startswith('__ns:='):
+            namespace = '/' + argv[i + 1][len('__ns:='):].strip('/')
+    return namespace
+
+
+def node_fqn(namespace, name):
+    """Return the fully qualified name of node ``name`` (relative or absolute) in ``namespace``."""
+    if name.startswith('/'):
+        return '/' + name.strip('/')
+    return f"{namespace.rstrip('/')}/{name.strip('/')}"

@@ -14,9 +14,7 @@
 
 """The model dynamics_node serves, with everything sized for it.
 
-:func:`load_from_parameters` chooses the model source from the parameters (the first
-non-empty of robot_description, urdf_path, the robot_description topic, robot_model) and
-loads it with the model parameters; :class:`ServedModel` holds one loaded
+:class:`ServedModel` holds one loaded
 :class:`~manip_dynamics.core.model.DynamicsModel` with everything that depends on it:
 the joint-name indices of the inputs, the command order, the acceleration filter, the
 wrench frame ids, the external-torque estimate (observer, tare, contact detector), the
@@ -31,24 +29,17 @@ import numpy as np
 
 from manip_dynamics.core.acceleration import VelocityDifferentiator
 from manip_dynamics.core.errors import ConfigurationError
-from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.errors import UnknownJointError
-from manip_dynamics.core.friction import Friction
-from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.node import outputs
+from manip_dynamics.node.config import apply_parameters
 from manip_dynamics.node.external_estimate import ExternalEstimate
 from manip_dynamics.node.joint_index import NameIndex
+from manip_dynamics.node.model_source import load_description
+from manip_dynamics.node.model_source import LOCKED_PREFIX
+from manip_dynamics.node.model_source import model_options as options_of
 from manip_dynamics.node.payload_feature import EstimatorFeed
 from manip_dynamics.node.torque_limits import TorqueLimits
-
-#: The parameters that choose the model source, in priority order.
-SOURCE_PARAMETERS = ('robot_description', 'urdf_path', 'use_robot_description_topic',
-                     'robot_model')
-#: The parameters that shape the model, by the DynamicsModel argument they feed.
-MODEL_PARAMETERS = {'joints': 'joints', 'locked_joint_positions': 'locked_joint_positions.',
-                    'end_effector_frame': 'end_effector_frame', 'armature': 'armature'}
-LOCKED_PREFIX = MODEL_PARAMETERS['locked_joint_positions']
 
 
 def model_options(parameters):
@@ -57,70 +48,7 @@ def model_options(parameters):
     Args:
         parameters: The :class:`~manip_dynamics.node.parameters.ParameterManager`.
     """
-    locked = {name[len(LOCKED_PREFIX):]: value
-              for name, value in parameters.overrides_matching(LOCKED_PREFIX).items()}
-    joints = parameters.override('joints')
-    ee = parameters.override('end_effector_frame')
-    armature = parameters.override('armature')
-    return {'joints': joints or None, 'locked_joint_positions': locked,
-            'end_effector_frame': ee or None, 'armature': armature or None}
-
-
-def load_description(urdf, options):
-    """Load a robot_description received on the topic, with the model parameters.
-
-    A start-up ``armature`` sized for another robot does not refuse the new one: the
-    model is loaded without it.
-
-    Returns:
-        (model, notes): the DynamicsModel and what was dropped, for the log.
-
-    Raises:
-        DynamicsError: the description cannot be served.
-    """
-    try:
-        return DynamicsModel.from_urdf(urdf, **options), []
-    except DimensionError as err:
-        if options.get('armature') is None or not str(err).startswith('armature'):
-            raise
-        model = DynamicsModel.from_urdf(urdf, **dict(options, armature=None))
-        return model, [f'armature (start-up value {list(options["armature"])} has '
-                       f'{len(options["armature"])} entries for {model.n} joints) is zeros']
-
-
-def load(parameter, factory, source, options):
-    """Build a model; an error names ``parameter`` unless it names a model parameter."""
-    try:
-        return factory(source, **options)
-    except DynamicsError as err:
-        text = str(err)
-        if not text.startswith(tuple(MODEL_PARAMETERS)):
-            text = f'{parameter}: {text}'
-        raise ConfigurationError(text) from err
-
-
-def load_from_parameters(values, options):
-    """Load the model the source parameters name, or return None to wait for the topic.
-
-    Args:
-        values: {name: value} of :data:`SOURCE_PARAMETERS`.
-        options: :func:`model_options`.
-
-    Raises:
-        ConfigurationError: the source cannot be loaded or the options do not fit it.
-    """
-    if values['robot_description']:
-        return load('robot_description', DynamicsModel.from_urdf,
-                    values['robot_description'], options)
-    if values['urdf_path']:
-        return load('urdf_path', DynamicsModel.from_urdf_file, values['urdf_path'], options)
-    if values['use_robot_description_topic']:
-        return None
-    if not values['robot_model']:
-        raise ConfigurationError(
-            'robot_model: empty; set robot_description, urdf_path, '
-            'use_robot_description_topic or an example-robot-data name')
-    return load('robot_model', DynamicsModel.from_robot_name, values['robot_model'], options)
+    return options_of(parameters.override, parameters.overrides_matching(LOCKED_PREFIX))
 
 
 class ServedModel:
@@ -193,15 +121,8 @@ class ServedModel:
             DynamicsError: a value the model refuses (the snapshot was validated, so this
                 means a bug, or a snapshot made for another model).
         """
-        model = self.model
-        n = model.n
-        model.gravity = params.gravity
-        payload = params.payload
-        model.set_payload(payload.mass, payload.com, payload.inertia)
-        friction = params.friction
-        self.friction = Friction(friction.viscous or np.zeros(n),
-                                 friction.coulomb or np.zeros(n), friction.sign_epsilon,
-                                 names=model.joint_names)
+        n = self.model.n
+        self.friction = apply_parameters(self.model, params)
         cutoff = params.acceleration_filter_cutoff
         if self.differentiator is None:
             self.differentiator = VelocityDifferentiator(n, cutoff)

@@ -159,11 +159,8 @@ def tables(text):
 
 def demo_friction(robot):
     """Return (F_v, F_s, eps) of config/demo_<robot>.yaml."""
-    parameters = demo_launcher.node_parameters(os.path.join(REPO, 'config',
-                                                            f'demo_{robot}.yaml'))
-    friction = parameters['friction']
-    return (np.array(friction['viscous']), np.array(friction['coulomb']),
-            friction['sign_epsilon'])
+    friction = DemoEfforts(demo_launcher.find_configs(robot)).friction
+    return friction.viscous, friction.coulomb, friction.sign_epsilon
 
 
 def assert_every_term_shown(found, robot, joints):
@@ -294,12 +291,12 @@ def test_demo_source_efforts_are_the_config_model_with_the_announced_wrench():
     The wrench message comes with every state, stamped the same; before the first
     push (2.5 s into the stream) effort = B qdd + C qd + F + g + J^T h_known exactly.
     """
-    config = os.path.join(REPO, 'config', 'demo_ur5.yaml')
-    efforts = DemoEfforts(config)
+    configs = demo_launcher.find_configs('ur5')
+    efforts = DemoEfforts(configs)
     model = efforts.model
     ns = namespace('source_efforts')
     source = Tool(command('demo_joint_states') + [
-        '--robot', 'ur5', '--rate', str(RATE), '--config', config,
+        '--robot', 'ur5', '--rate', str(RATE), '--config', configs[0], '--config', configs[1],
         '--reference-acceleration', '--ros-args', '-r', f'__ns:=/{ns}'])
     probe = Probe()
     try:

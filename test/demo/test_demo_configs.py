@@ -14,12 +14,13 @@
 
 """The demo's configurations and the launcher's choice among them, without processes.
 
-config/demo_<robot>.yaml must be config/<robot>.yaml keyed ``/**/dynamics_node:``
-with friction, contact thresholds and ``acceleration_source: topic`` set (and
-<robot>.yaml stay clean); dynamics_demo serves the demo one unless ``--plain-config``,
-and asks the source for its accelerations exactly when the node takes them from the
-topic. The demo source's efforts (demo/plant.py), fed to a node on a demo config, show
-the unannounced push as an external torque and a contact, and nothing else.
+dynamics_demo serves config/<robot>.yaml with the demo's overrides demo_<robot>.yaml
+unless ``--plain-config``, and asks the source for its accelerations exactly when the
+node takes them from the topic. Params files are read as rcl reads them: every section
+that applies merged in order, nested and dotted keys alike; a file that applies to
+nothing here is refused. The demo source's efforts (demo/plant.py), fed to a node on a
+demo config, show the unannounced push as an external torque and a contact, and nothing
+else.
 """
 
 import os
@@ -35,6 +36,7 @@ import yaml
 
 from manip_dynamics.demo import launcher as demo_launcher
 from manip_dynamics.demo.plant import DemoEfforts
+from manip_dynamics.node.config import load_config
 from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
 from manip_dynamics.tools.trajectory import SinusoidTrajectory
 from manip_dynamics.tools.trajectory import wrench_is_on
@@ -43,58 +45,82 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 
 def test_launcher_config_choice(tmp_path):
-    """--robot serves demo_<robot>.yaml, --plain-config <robot>.yaml; the source follows it."""
+    """--robot serves <robot>.yaml + demo_<robot>.yaml, --plain-config <robot>.yaml alone."""
     config = os.path.join(REPO, 'config')
-    assert demo_launcher.find_config('panda') == os.path.join(config, 'demo_panda.yaml')
-    assert demo_launcher.find_config('ur5') == os.path.join(config, 'demo_ur5.yaml')
-    assert demo_launcher.find_config('ur5', demo=False) == os.path.join(config, 'ur5.yaml')
-    demo = demo_launcher.node_parameters(os.path.join(config, 'demo_panda.yaml'))
-    plain = demo_launcher.node_parameters(os.path.join(config, 'panda.yaml'))
+    for robot in ('panda', 'ur5'):
+        assert demo_launcher.find_configs(robot) == [
+            os.path.join(config, f'{robot}.yaml'), os.path.join(config, f'demo_{robot}.yaml')]
+        assert demo_launcher.find_configs(robot, demo=False) == [
+            os.path.join(config, f'{robot}.yaml')]
+    with pytest.raises(demo_launcher.LaunchError, match='available: panda, ur5'):
+        demo_launcher.find_configs('ur10')
+    demo = demo_launcher.node_parameters(demo_launcher.find_configs('panda'))
+    plain = demo_launcher.node_parameters(demo_launcher.find_configs('panda', demo=False))
     assert '--reference-acceleration' in demo_launcher.source_options(demo, str(tmp_path))
     assert '--reference-acceleration' not in demo_launcher.source_options(
         demo, str(tmp_path), acceleration_source='zero')
     assert '--reference-acceleration' not in demo_launcher.source_options(plain, str(tmp_path))
     assert '--reference-acceleration' in demo_launcher.source_options(
         plain, str(tmp_path), acceleration_source='topic')
-    # Keyed by the bare name or by /**/: the launcher reads both.
-    for key in ('dynamics_node', '/**/dynamics_node', '/left/dynamics_node'):
-        path = tmp_path / 'params.yaml'
-        path.write_text(yaml.safe_dump({key: {'ros__parameters': {'robot_model': 'ur5'}}}))
-        assert demo_launcher.node_parameters(str(path)) == {'robot_model': 'ur5'}
 
 
-def test_demo_configs_are_the_robot_configs_with_every_term():
-    """demo_<robot>.yaml: <robot>.yaml keyed /**/dynamics_node, with friction and qdd set."""
-    for robot in ('panda', 'ur5'):
-        with open(os.path.join(REPO, 'config', f'demo_{robot}.yaml'), encoding='utf-8') as f:
-            raw = yaml.safe_load(f)
-        assert list(raw) == ['/**/dynamics_node'], 'keyed to apply in any namespace'
-        demo = raw['/**/dynamics_node']['ros__parameters']
-        plain = demo_launcher.node_parameters(os.path.join(REPO, 'config', f'{robot}.yaml'))
-        assert set(demo) == set(plain) and set(demo['friction']) == set(plain['friction'])
-        differing = {key for key in plain if demo[key] != plain[key]}
-        assert differing == {'friction', 'acceleration_source', 'contact'}, differing
-        assert all(v > 0 for v in demo['contact']['torque_thresholds']), 'the push shows'
-        assert not any(plain['contact']['torque_thresholds']), f'{robot}.yaml: no detection'
-        assert demo['acceleration_source'] == 'topic'
-        assert plain['acceleration_source'] == 'zero', f'{robot}.yaml must stay clean'
-        n = len(plain['joints'])
-        for key in ('viscous', 'coulomb'):
-            values = np.array(demo['friction'][key], dtype=float)
-            assert values.shape == (n,) and np.all(values > 0), (robot, key, values)
-            assert not any(plain['friction'][key]), f'{robot}.yaml must have no friction'
+def write(tmp_path, document, name='params.yaml'):
+    """Write a params file and return its path."""
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return str(path)
 
 
-def flat_parameters(tree, prefix=''):
-    """Turn nested ros__parameters into InProcessNode keywords (dots as '__')."""
-    flat = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            flat.update(flat_parameters(value, f'{prefix}{key}__'))
-        else:
-            flat[f'{prefix}{key}'] = [float(v) for v in value] if isinstance(value, list) and \
-                value and isinstance(value[0], (int, float)) else value
-    return flat
+def test_every_section_that_applies_is_merged_in_file_order(tmp_path):
+    """As rcl merges them: /** first, then /**/dynamics_node, a namespaced one last."""
+    path = write(tmp_path, {
+        '/**': {'ros__parameters': {'use_sim_time': False, 'robot_model': 'panda'}},
+        '/**/dynamics_node': {'ros__parameters': {'robot_model': 'ur5',
+                                                  'payload': {'mass': 1.0}}},
+        'left': {'dynamics_node': {'ros__parameters': {'payload.mass': 2.0}}},
+        '/right/dynamics_node': {'ros__parameters': {'robot_model': 'panda'}}})
+    root = demo_launcher.node_parameters([path])
+    assert root == {'use_sim_time': False, 'robot_model': 'ur5', 'payload.mass': 1.0}
+    assert demo_launcher.node_parameters([path], '/left/dynamics_node')['payload.mass'] == 2.0
+    assert demo_launcher.node_parameters([path], '/right/dynamics_node')['robot_model'] == \
+        'panda'
+    # The plant serves what the node serves, in its namespace.
+    assert DemoEfforts(path).model.n == 6
+    assert DemoEfforts(path, fqn='/right/dynamics_node').model.n == 7
+    # A later file wins over an earlier one, key by key.
+    later = write(tmp_path, {'/**/dynamics_node': {'ros__parameters': {'payload.mass': 3.0}}},
+                  'later.yaml')
+    both = demo_launcher.node_parameters([path, later])
+    assert both['payload.mass'] == 3.0 and both['robot_model'] == 'ur5'
+
+
+def test_files_it_cannot_interpret_are_refused(tmp_path):
+    """Keyed for another name, or without ros__parameters: one line naming the file."""
+    plain = write(tmp_path, {'dynamics_node': {'ros__parameters': {'robot_model': 'ur5'}}})
+    assert demo_launcher.node_parameters([plain]) == {'robot_model': 'ur5'}
+    with pytest.raises(demo_launcher.LaunchError,
+                       match=r"none of its sections \['dynamics_node'\] applies to "
+                       '/left/dynamics_node; key it /\\*\\*/dynamics_node:'):
+        demo_launcher.node_parameters([plain], '/left/dynamics_node')
+    flat = write(tmp_path, {'/**': {'use_sim_time': False}}, 'flat.yaml')
+    with pytest.raises(demo_launcher.LaunchError, match="section '/\\*\\*' has no "
+                       "ros__parameters: mapping \\('use_sim_time' is directly under it\\)"):
+        demo_launcher.node_parameters([flat])
+
+
+@pytest.mark.parametrize('form', ['nested', 'dotted'])
+def test_the_plant_reads_nested_and_dotted_keys_alike(tmp_path, form):
+    """payload.mass / friction.viscous as dotted keys reach the plant as nested ones do."""
+    values = {'payload': {'mass': 1.5, 'com': [0.0, 0.0, 0.1]},
+              'friction': {'viscous': [0.3] * 7, 'coulomb': [0.5] * 7}}
+    if form == 'dotted':
+        values = {f'{group}.{key}': value for group, entries in values.items()
+                  for key, value in entries.items()}
+    path = write(tmp_path, {'/**/dynamics_node': {'ros__parameters': values}})
+    efforts = DemoEfforts(path, push=0.0)
+    assert efforts.model.payload.mass == 1.5
+    assert list(efforts.friction.viscous) == [0.3] * 7
+    assert list(efforts.friction.coulomb) == [0.5] * 7
 
 
 @pytest.mark.parametrize('robot', ['panda', 'ur5'])
@@ -105,11 +131,12 @@ def test_the_demo_efforts_show_the_push_and_nothing_else(context, robot):
     so neither it nor the motion shows; the unannounced push (2.5 to 3.5 s) shows as
     J^T h_push and raises ~/contact, which falls again after it.
     """
-    config = os.path.join(REPO, 'config', f'demo_{robot}.yaml')
-    efforts = DemoEfforts(config)
+    configs = demo_launcher.find_configs(robot)
+    efforts = DemoEfforts(configs)
     model = efforts.model
     trajectory = SinusoidTrajectory.from_model(model)
-    parameters = flat_parameters(demo_launcher.node_parameters(config))
+    parameters = {name.replace('.', '__'): value
+                  for name, value in load_config(configs).values.items()}
     node = InProcessNode(context, subscribed=['~/estimated_external_torques', '~/contact'],
                          **parameters)
     wrench = WrenchStamped()

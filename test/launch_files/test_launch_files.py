@@ -215,12 +215,12 @@ def test_dynamics_launch_arguments_reach_the_node():
     with pytest.raises(TypeError, match='not a bool'):
         resolve('dynamics.launch.py', use_sim_time='maybe')
     # The config files the documented robots select are in the package.
-    for robot in ('panda', 'ur5', 'demo_panda', 'demo_ur5'):
+    for robot in ('panda', 'ur5'):
         assert os.path.isfile(os.path.join(REPO, 'config', f'{robot}.yaml')), robot
 
 
 def test_demo_launch_wiring():
-    """demo.launch.py: node on config/demo_<robot>.yaml, a source and a view that parse."""
+    """demo.launch.py: node on <robot>.yaml + demo_<robot>.yaml, a source and a view."""
     nodes = resolve('demo.launch.py', robot='ur5', namespace='right', rate='250')
     assert set(nodes) == {'dynamics_node', 'demo_joint_states', 'dynamics_live_view'}
     scripts = console_scripts()
@@ -229,7 +229,8 @@ def test_demo_launch_wiring():
         assert node.namespace == '/right'
         assert node.action.options['output'] == 'screen'
     node = nodes['dynamics_node']
-    assert params_files(node) == [f'{PREFIX}/share/{PACKAGE}/config/demo_ur5.yaml']
+    assert params_files(node) == [f'{PREFIX}/share/{PACKAGE}/config/ur5.yaml',
+                                  f'{PREFIX}/share/{PACKAGE}/config/demo_ur5.yaml']
     with open(os.path.join(REPO, 'config', 'demo_ur5.yaml'), encoding='utf-8') as stream:
         config = yaml.safe_load(stream)
     assert config['/**/dynamics_node']['ros__parameters']['acceleration_source'] == 'topic'
@@ -238,6 +239,8 @@ def test_demo_launch_wiring():
     source = demo_source.parse_args(remove_ros_args(nodes['demo_joint_states'].argv)[1:])
     assert (source.robot, source.rate, source.node) == ('ur5', 250.0, 'dynamics_node')
     assert source.reference_acceleration, 'the demo config takes qdd from the source'
+    assert source.config == [f'{PREFIX}/share/{PACKAGE}/config/ur5.yaml',
+                             f'{PREFIX}/share/{PACKAGE}/config/demo_ur5.yaml']
     view = nodes['dynamics_live_view']
     options = live_view.parse_args(remove_ros_args(view.argv)[1:])
     assert (options.node, options.refresh) == ('dynamics_node', 4.0)
@@ -247,6 +250,7 @@ def test_demo_launch_wiring():
     nodes = resolve('demo.launch.py', live_view='false')
     assert set(nodes) == {'dynamics_node', 'demo_joint_states'}
     assert params_files(nodes['dynamics_node']) == [
+        f'{PREFIX}/share/{PACKAGE}/config/panda.yaml',
         f'{PREFIX}/share/{PACKAGE}/config/demo_panda.yaml']
     with pytest.raises(ValueError, match='not one of'):
         resolve('demo.launch.py', robot='ur10')

@@ -14,41 +14,38 @@
 
 """The shipped configs apply in any namespace; a params file that reaches nothing is named.
 
-Each config/*.yaml is keyed /**/dynamics_node, so a node in a namespace (as a launch file
-or `-r __ns:=/left` puts it) gets its values. A file keyed for another name applies to
+The shipped configs are keyed /**/dynamics_node, so a node in a namespace (as a launch
+file or `-r __ns:=/left` puts it) gets their values, the demo's overrides on top of the
+robot's. A file keyed for another name applies to
 nothing, which the node says at start-up, naming the file's keys and its own name.
 """
 
-import glob
 import os
 import time
 
 import pytest
-import yaml
 
 from manip_dynamics.node import params_files
+from manip_dynamics.node.config import load_config
 from ros_harness import NodeProcess
 from ros_harness import REPO
 from ros_harness import Session
 
-CONFIGS = sorted(glob.glob(os.path.join(REPO, 'config', '*.yaml')))
 
-
-@pytest.mark.parametrize('config', CONFIGS, ids=os.path.basename)
-def test_each_config_applies_in_a_namespace(config):
-    """Started in /left with the file as is, the node serves the file's robot and values."""
-    with open(config, encoding='utf-8') as stream:
-        (key, section), = yaml.safe_load(stream).items()
-    assert key == '/**/dynamics_node'
-    wanted = section['ros__parameters']
-    session = Session(None, namespace=f'left_{os.path.basename(config)[:-5]}',
-                      params_file=config)
+@pytest.mark.parametrize('robot', ['panda', 'ur5'])
+def test_the_robot_and_demo_configs_apply_in_a_namespace(robot):
+    """In /left with <robot>.yaml and demo_<robot>.yaml as they are: both files' values."""
+    configs = [os.path.join(REPO, 'config', f'{name}.yaml') for name in (robot, f'demo_{robot}')]
+    expected = load_config(configs, f'/left_{robot}/dynamics_node')
+    session = Session(None, namespace=f'left_{robot}',
+                      extra_args=['--params-file', configs[0], '--params-file', configs[1]])
     try:
-        robot, joints, source, viscous = session.get_parameters(
+        model, joints, source, viscous = session.get_parameters(
             'robot_model', 'joints', 'acceleration_source', 'friction.viscous')
-        assert robot == wanted['robot_model'] and joints == wanted['joints']
-        assert source == wanted['acceleration_source']
-        assert viscous == [float(v) for v in wanted['friction']['viscous']]
+        assert model == expected.params.robot_model
+        assert joints == list(expected.model.joint_names)
+        assert source == 'topic'
+        assert viscous == list(expected.friction.viscous) and any(viscous)
         assert 'none of its entries' not in session.node.output()
     finally:
         assert session.close() == 0, session.node.output()
