@@ -7,7 +7,7 @@
 #   make test             the whole test suite
 #   make terms            print the dynamic terms of $(ROBOT) at a sample state
 #   make bench            benchmarks, ~6 min: writes BENCHMARKS.md (BENCH_ARGS=--quick: ~2 min)
-#   make docs             regenerate the README's parameter table from the parameter schema
+#   make docs             regenerate the parameter table and config/reference.yaml from the schema
 
 PYTHON ?= $(shell for p in python3.12 python3.11 python3; do \
             if $$p -c 'import sys; sys.exit(sys.version_info[:2] not in ((3, 11), (3, 12)))' >/dev/null 2>&1; then echo $$p; break; fi; done)
@@ -55,7 +55,8 @@ bench: $(STAMP)
 	BENCH_COMMAND='make bench$(if $(BENCH_ARGS), BENCH_ARGS="$(BENCH_ARGS)")' $(BIN)/python -m bench.run $(BENCH_ARGS)
 
 docs: $(STAMP)
-	$(BIN)/python -m manip_dynamics.node.parameter_docs --readme README.md
+	$(BIN)/python -m manip_dynamics.node.parameter_docs --readme README.md \
+	    --reference config/reference.yaml
 
 lint: $(STAMP)
 	$(BIN)/python -m pytest test/test_flake8.py test/test_pep257.py test/test_copyright.py test/test_xmllint.py
