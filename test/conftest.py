@@ -12,13 +12,20 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Test-session set-up: a DDS domain of this run's own, on loopback only, and helpers."""
+"""Test-session set-up: a DDS domain of this run's own, on loopback only, and helpers.
 
+``pytest --no-ros`` (``make test-core``) makes every ROS package unimportable, so that
+the tests it runs prove they need no ROS.
+"""
+
+import importlib.abc
 import os
 import random
 import sys
 
 import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
 
 # Set before any rclpy.init or node subprocess, so they all inherit it. A
 # random domain per run keeps concurrent runs (two CI jobs, a developer's
@@ -27,9 +34,41 @@ if 'MANIP_DYNAMICS_KEEP_DOMAIN' not in os.environ:
     os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 100))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+# Participants announce themselves every 0.25 s instead of 3 s (see the file).
+os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE',
+                      os.path.join(HERE, 'fastdds_discovery.xml'))
 
 # The shared helpers (checks, ros_harness) live here, beside the mirrored test folders.
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, HERE)
+
+#: Top-level packages that --no-ros refuses to import: rclpy, the message packages and
+#: the launch system.
+ROS_PACKAGES = ('rclpy', 'rcl_interfaces', 'builtin_interfaces', 'std_msgs', 'std_srvs',
+                'sensor_msgs', 'geometry_msgs', 'trajectory_msgs', 'diagnostic_msgs',
+                'launch', 'launch_ros', 'ament_index_python', 'rosidl_runtime_py')
+
+
+class _NoRos(importlib.abc.MetaPathFinder):
+    """Refuses the ROS packages, so a test that needs ROS fails under --no-ros."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        """Raise ImportError for a ROS package; leave every other import alone."""
+        if fullname.split('.', 1)[0] in ROS_PACKAGES:
+            raise ImportError(f'{fullname}: ROS is not available under --no-ros '
+                              '(make test-core runs only the tests that need no ROS)')
+        return None
+
+
+def pytest_addoption(parser):
+    """Add --no-ros."""
+    parser.addoption('--no-ros', action='store_true',
+                     help='make rclpy and the ROS message packages unimportable')
+
+
+def pytest_configure(config):
+    """Install the --no-ros import guard before any test module is collected."""
+    if config.getoption('--no-ros'):
+        sys.meta_path.insert(0, _NoRos())
 
 
 @pytest.fixture(scope='module')
