@@ -13,16 +13,27 @@
 # limitations under the License.
 
 
-"""Running a real dynamics_node over real DDS, for the node tests.
+"""Running a real dynamics_node over real DDS, for the tests where the process matters.
 
 A test starts the node as a subprocess (the console script the user runs)
 and talks to it from an in-process rclpy node on its own Context. Every run
 uses a ROS_DOMAIN_ID of its own and loopback-only discovery; every wait is
 on a condition (matched endpoints, a received message) with a deadline and a
 clear message, never a fixed sleep.
+
+Matching is seen from one side only: the probe's publisher counts the node's
+subscription as soon as the probe has discovered it, but the node's reader may not have
+matched the probe's writer yet, and drops what arrives before it has (likewise for the
+node's publishers and its services). So a :class:`Session` proves each link by an
+answer before it relies on it: the first joint_states sample is preceded by copies
+sent until every output the session listens to has answered (:meth:`Session.link`),
+idempotent inputs (a wrench, a reference) are re-sent until their effect shows
+(:meth:`Session.publish_until`), and the first request of a parameter-service client
+is an empty one, repeated until answered (:meth:`Session.service`).
 """
 
 import itertools
+import math
 import os
 import signal
 import subprocess
@@ -36,8 +47,12 @@ import numpy as np
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.msg import ParameterValue
+from rcl_interfaces.srv import DescribeParameters
 from rcl_interfaces.srv import GetParameters
+from rcl_interfaces.srv import GetParameterTypes
+from rcl_interfaces.srv import ListParameters
 from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
@@ -56,6 +71,11 @@ OUTPUT_TOPICS = tuple((o.topic, o.msg_type) for o in OUTPUTS
                       if not o.needs_efforts and o.enabled_by is None
                       and o.topic not in CONDITIONAL_TOPICS)
 NODE = '/dynamics_node'
+#: Services whose empty request changes nothing: a first call proves the link.
+HARMLESS_WHEN_EMPTY = (DescribeParameters, GetParameters, GetParameterTypes, ListParameters,
+                       SetParameters, SetParametersAtomically)
+#: Stamps of the copies Session.link sends: second 0, so before any a test uses.
+LINK_SEC = 0
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -177,7 +197,10 @@ class Probe:
             self.executor.spin_once(timeout_sec=0.01)
 
     def wait_matched(self, process=None, timeout=20.0):
-        """Wait until every publisher and subscription has a matched peer."""
+        """Wait until every publisher and subscription has a matched peer.
+
+        This is the probe's side of each match only (see the module docstring).
+        """
         def matched():
             subs_ok = all(s.get_publisher_count() > 0 for s in self.node.subscriptions)
             pubs_ok = all(p.get_subscription_count() > 0 for p in self.publishers.values())
@@ -230,7 +253,13 @@ def matrix(msg, n):
 
 
 class Session:
-    """A running node plus a probe subscribed to all of its outputs."""
+    """A running node plus a probe subscribed to all of its outputs.
+
+    Attributes:
+        per_sample: Short names of the outputs answered for every sample, whose first
+            answers prove the joint_states link (see :meth:`link`).
+        linked: Whether that link is proven.
+    """
 
     def __init__(self, parameters, namespace=None, outputs=None, depth=100, params_file=None,
                  extra_args=()):
@@ -238,10 +267,13 @@ class Session:
         self.node = NodeProcess(parameters, namespace=namespace, params_file=params_file,
                                 extra_args=extra_args)
         self.probe = Probe()
-        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+        self.depth = depth
+        self.per_sample = []
+        self.linked = False
+        self._clients = {}
         for name, msg_type in OUTPUT_TOPICS:
             if outputs is None or name[2:] in outputs:
-                self.probe.subscribe(topic(name[2:], self.ns), msg_type, qos)
+                self.subscribe(name[2:], msg_type, per_sample=True, wait=False)
         prefix = f'/{namespace}' if namespace else ''
         self.states = self.probe.publisher(f'{prefix}/joint_states', JointState)
         self.wrenches = self.probe.publisher(topic('external_wrench', self.ns), WrenchStamped)
@@ -256,12 +288,74 @@ class Session:
         finally:
             self.probe.close()
 
+    def subscribe(self, name, msg_type, qos=None, per_sample=False, wait=True):
+        """Listen to output ``name`` (short, or absolute like '/diagnostics').
+
+        Args:
+            name: The output's name without '~/' (e.g. 'jacobian'), or an absolute topic.
+            msg_type: Its message type.
+            qos: Its QoS (default: reliable, the session's depth).
+            per_sample: The node answers every sample of the test on it: its first
+                answer is awaited by :meth:`link` (do not use for outputs the first
+                sample may not produce).
+            wait: Wait until the probe has matched it.
+
+        A topic already listened to is left as it is.
+        """
+        full = name if name.startswith('/') else topic(name, self.ns)
+        if full in self.probe.received:
+            return
+        qos = qos or QoSProfile(depth=self.depth, reliability=ReliabilityPolicy.RELIABLE)
+        self.probe.subscribe(full, msg_type, qos)
+        if per_sample:
+            self.per_sample.append(name)
+            self.linked = False
+        if wait:
+            self.probe.wait_matched(self.node)
+
     def outputs(self, name):
         """Messages received on output ``name``."""
-        return self.probe.received[topic(name, self.ns)]
+        return self.probe.received[name if name.startswith('/') else topic(name, self.ns)]
+
+    def link(self, msg, timeout=20.0):
+        """Prove the joint_states link and every per-sample output's with copies of ``msg``.
+
+        Copies stamped (0, n) go out, one each 0.1 s, until every output in
+        :attr:`per_sample` has answered one: then the node's joint_states reader has
+        matched the probe's writer and each of those publishers the probe's reader.
+        The answers are then drained and forgotten. ``msg`` is not changed.
+        """
+        copy = JointState(name=list(msg.name), position=list(msg.position),
+                          velocity=list(msg.velocity), effort=list(msg.effort))
+        copy.header.frame_id = msg.header.frame_id
+        self.probe.clear()
+        sent = [0]
+        last = [-math.inf]
+
+        def answered():
+            if all(self.outputs(name) for name in self.per_sample):
+                return True
+            now = time.monotonic()
+            if now - last[0] >= 0.1:
+                sent[0] += 1
+                copy.header.stamp = Time(sec=LINK_SEC, nanosec=sent[0])
+                self.states.publish(copy)
+                last[0] = now
+            return False
+        self.probe.spin_until(answered, timeout, 'a first answer on every output '
+                              f'{self.per_sample}', self.node)
+        self.drain()
+        self.probe.clear()
+        self.linked = True
 
     def exchange(self, msg, timeout=10.0):
-        """Publish a JointState and return that sample's outputs, keyed by short name."""
+        """Publish a JointState and return that sample's outputs, keyed by short name.
+
+        The first exchange of a session is preceded by :meth:`link` with copies of
+        ``msg``.
+        """
+        if not self.linked:
+            self.link(msg)
         self.probe.clear()
         self.states.publish(msg)
         stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
@@ -273,39 +367,38 @@ class Session:
         # ~/torques is published last: every other topic of the sample is out.
         self.probe.spin_until(
             lambda: all(stamped(n[2:]) if t is JointState else self.outputs(n[2:])
-                        for n, t in OUTPUT_TOPICS), timeout, 'every output topic', self.node)
-        out = {n[2:]: self.outputs(n[2:])[-1] for n, _ in OUTPUT_TOPICS}
+                        for n, t in OUTPUT_TOPICS if n[2:] in self.per_sample),
+            timeout, 'every output topic', self.node)
+        out = {n[2:]: self.outputs(n[2:])[-1] for n, _ in OUTPUT_TOPICS
+               if n[2:] in self.per_sample}
         for name, msg_type in OUTPUT_TOPICS:
-            if msg_type is JointState:
+            if msg_type is JointState and name[2:] in self.per_sample:
                 out[name[2:]] = stamped(name[2:])[-1]
         return out
 
-    def publish_until_output(self, msg, timeout=10.0, quiet=0.3):
-        """Publish copies of ``msg`` until ~/torques answers (discovery), then let it drain.
+    def publish_until_output(self, msg, timeout=20.0):
+        """Publish copies of ``msg`` until the node answers on every per-sample output.
 
-        Copies sent before the node's reader matched are lost, so the drain waits
-        for a quiet period with no answer rather than for a count.
+        For the start of a session, or after a change (a new model) that stops the
+        answers for a while: :meth:`link`, which also drains the answers.
         """
-        self.probe.clear()
-        copy = [0]
+        self.link(msg, timeout)
 
-        def got():
-            if not self.outputs('torques'):
-                msg.header.stamp = Time(sec=0, nanosec=copy[0])
-                copy[0] += 1
-                self.states.publish(msg)
-                return False
-            return True
-        self.probe.spin_until(got, timeout, '~/torques', self.node)
-        last = {'count': -1, 'since': 0.0}
+    def publish_until(self, publisher, msg, condition, what, timeout=10.0):
+        """Publish ``msg`` again each 0.1 s until ``condition()``; for idempotent inputs.
 
-        def drained():
-            count, now = len(self.outputs('torques')), time.monotonic()
-            if count != last['count']:
-                last.update(count=count, since=now)
-            return now - last['since'] > quiet
-        self.probe.spin_until(drained, timeout, 'the answers to drain', self.node)
-        self.probe.clear()
+        A wrench, a reference or a rejected message changes nothing when repeated, so
+        re-sending it covers a reader that had not matched the probe yet.
+        """
+        last = [-math.inf]
+
+        def done():
+            now = time.monotonic()
+            if now - last[0] >= 0.1:
+                publisher.publish(msg)
+                last[0] = now
+            return condition()
+        self.probe.spin_until(done, timeout, what, self.node)
 
     def drain(self, quiet=0.3, timeout=10.0):
         """Spin until no output of the node has arrived for ``quiet`` seconds."""
@@ -319,10 +412,29 @@ class Session:
             return now - last['since'] > quiet
         self.probe.spin_until(quiet_enough, timeout, 'the probe to drain', self.node)
 
-    def service(self, srv_type, name):
-        """Return a ready client of one of the node's services."""
+    def service(self, srv_type, name, timeout=20.0):
+        """Return a ready client of one of the node's services (one client per service).
+
+        A parameter service's client is proven by an empty request, repeated until it
+        is answered; other services have no request without an effect, so their first
+        request can be lost while the node's side of the match is incomplete.
+        """
+        key = (srv_type, name)
+        if key in self._clients:
+            return self._clients[key]
         client = self.probe.node.create_client(srv_type, f'{self.ns}/{name}')
-        self.probe.spin_until(client.service_is_ready, 20.0, f'service {name}', self.node)
+        self.probe.spin_until(client.service_is_ready, timeout, f'service {name}', self.node)
+        if srv_type in HARMLESS_WHEN_EMPTY:
+            sent = []
+
+            def answered():
+                if any(future.done() for future, _ in sent):
+                    return True
+                if not sent or time.monotonic() - sent[-1][1] > 0.5:
+                    sent.append((client.call_async(srv_type.Request()), time.monotonic()))
+                return False
+            self.probe.spin_until(answered, timeout, f'an answer from {name}', self.node)
+        self._clients[key] = client
         return client
 
     def call(self, client, request, timeout=10.0):
