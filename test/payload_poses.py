@@ -107,36 +107,3 @@ def messages(samples, efforts=True):
     for t, q, qd, tau in samples:
         yield joint_state(PANDA, q, qd, tau if efforts else None,
                           stamp=divmod(int(round(t * 1e9)), 10 ** 9))
-
-
-def stream(session, msgs, chunk=4, timeout=20.0):
-    """Publish JointStates to a Session's node, ``chunk`` at a time, each chunk answered.
-
-    The node's joint_states reader keeps the last 5: waiting for the answer (on
-    ~/torques) to a chunk's last message before the next chunk loses none of them.
-    Returns the number of messages sent.
-    """
-    sent = 0
-    batch = []
-    for msg in msgs:
-        batch.append(msg)
-        if len(batch) == chunk:
-            _send(session, batch, timeout)
-            sent += len(batch)
-            batch = []
-    if batch:
-        _send(session, batch, timeout)
-        sent += len(batch)
-    return sent
-
-
-def _send(session, batch, timeout):
-    stamp = batch[-1].header.stamp
-    key = (stamp.sec, stamp.nanosec)
-    torques = session.outputs('torques')
-    torques.clear()
-    for msg in batch:
-        session.states.publish(msg)
-    session.probe.spin_until(
-        lambda: any((m.header.stamp.sec, m.header.stamp.nanosec) == key for m in torques),
-        timeout, f'the answer to the sample stamped {key}', session.node)

@@ -163,12 +163,20 @@ class InProcessNode:
             timer.callback()
 
     def diagnostics(self):
-        """Run the timers; return the /diagnostics message the node published."""
-        sent = self.messages('/diagnostics')
-        before = len(sent)
-        self.run_timers()
-        assert len(sent) > before, 'no /diagnostics published'
-        return sent[-1]
+        """Run every timer once, the diagnostics one last; return its /diagnostics message.
+
+        The report then sees what the other timers found (a stale input, a swapped
+        model). The node creates its diagnostics timer first, so the timers run in the
+        reverse order of their creation; that it published last is checked.
+        """
+        reports = self.messages('/diagnostics')
+        last = None
+        for timer in reversed(list(self.node.timers)):
+            before = len(reports)
+            timer.callback()
+            last = len(reports) > before
+        assert last, 'the last timer run (the first created) did not publish /diagnostics'
+        return reports[-1]
 
     def description(self, urdf, timeout=20.0):
         """Deliver a robot_description; wait for its loader and let the node swap it in."""
@@ -195,11 +203,49 @@ class InProcessNode:
         """Return the names ~/list_parameters answers (as ros2 param list)."""
         return list(self.call('~/list_parameters', ListParameters.Request()).result.names)
 
+    def record_log(self):
+        """Send the node's log lines to a :class:`LogRecorder` from now on; return it."""
+        log = LogRecorder()
+        self.node.log.logger = log
+        self.node.get_logger = lambda: log
+        return log
+
     def close(self):
         """Destroy the node (and shut down its own Context, if it has one)."""
         self.node.destroy_node()
         if self._context is not None:
             rclpy.try_shutdown(context=self._context)
+
+
+class LogRecorder:
+    """Stands for the node's logger: keeps (level, text) lines."""
+
+    def __init__(self):
+        self.lines = []
+
+    def debug(self, text, **_):
+        """Record a debug line."""
+        self.lines.append(('DEBUG', text))
+
+    def info(self, text, **_):
+        """Record an info line."""
+        self.lines.append(('INFO', text))
+
+    def warning(self, text, **_):
+        """Record a warning."""
+        self.lines.append(('WARN', text))
+
+    def error(self, text, **_):
+        """Record an error."""
+        self.lines.append(('ERROR', text))
+
+    def texts(self, level=None):
+        """Return the recorded texts (of ``level`` only, if given)."""
+        return [text for lvl, text in self.lines if level in (None, lvl)]
+
+    def has(self, needle):
+        """Say whether a recorded line contains ``needle``."""
+        return any(needle in text for _, text in self.lines)
 
 
 @contextlib.contextmanager

@@ -16,56 +16,48 @@
 
 The shipped configs are keyed /**/dynamics_node, so a node in a namespace (as a launch
 file or `-r __ns:=/left` puts it) gets their values, the demo's overrides on top of the
-robot's. A file keyed for another name applies to
-nothing, which the node says at start-up, naming the file's keys and its own name.
+robot's. A file keyed for another name applies to nothing, which the node says at
+start-up, naming the file's keys and its own name. The node reads the command line as
+the console script does, in this process (test/node/inprocess.py).
 """
 
 import os
-import time
 
 import pytest
 
+from inprocess import command_line_node
 from manip_dynamics.node import params_files
 from manip_dynamics.node.config import load_config
-from ros_harness import NodeProcess
 from ros_harness import REPO
-from ros_harness import Session
 
 
 @pytest.mark.parametrize('robot', ['panda', 'ur5'])
-def test_the_robot_and_demo_configs_apply_in_a_namespace(robot):
+def test_the_robot_and_demo_configs_apply_in_a_namespace(robot, capfd):
     """In /left with <robot>.yaml and demo_<robot>.yaml as they are: both files' values."""
     configs = [os.path.join(REPO, 'config', f'{name}.yaml') for name in (robot, f'demo_{robot}')]
     expected = load_config(configs, f'/left_{robot}/dynamics_node')
-    session = Session(None, namespace=f'left_{robot}',
-                      extra_args=['--params-file', configs[0], '--params-file', configs[1]])
-    try:
-        model, joints, source, viscous = session.get_parameters(
+    with command_line_node(['-r', f'__ns:=/left_{robot}', '--params-file', configs[0],
+                            '--params-file', configs[1]]) as node:
+        model, joints, source, viscous = node.get_parameters(
             'robot_model', 'joints', 'acceleration_source', 'friction.viscous')
-        assert model == expected.params.robot_model
-        assert joints == list(expected.model.joint_names)
-        assert source == 'topic'
-        assert viscous == list(expected.friction.viscous) and any(viscous)
-        assert 'none of its entries' not in session.node.output()
-    finally:
-        assert session.close() == 0, session.node.output()
+    assert model == expected.params.robot_model
+    assert joints == list(expected.model.joint_names)
+    assert source == 'topic'
+    assert viscous == list(expected.friction.viscous) and any(viscous)
+    output = capfd.readouterr().err
+    assert 'serving' in output and 'none of its entries' not in output, output
 
 
-def test_a_params_file_for_another_name_is_warned_about(tmp_path):
+def test_a_params_file_for_another_name_is_warned_about(tmp_path, capfd):
     """A file keyed dynamics_node: for a node in /left: a warning with keys and name."""
     path = tmp_path / 'plain.yaml'
     path.write_text('dynamics_node:\n  ros__parameters:\n    robot_model: ur5\n')
-    node = NodeProcess(params_file=str(path), namespace='left')
-    try:
-        end = time.monotonic() + 20.0
-        while 'serving' not in node.output() and time.monotonic() < end and node.alive():
-            time.sleep(0.05)  # waiting for the node's own log line, not for a duration
-        output = node.output()
-        assert f"params file {path}: none of its entries ['dynamics_node'] applies to this " \
-            'node, /left/dynamics_node' in output, output
-        assert "robot_model 'panda'" in output, 'the file should not have applied'
-    finally:
-        assert node.stop() == 0
+    with command_line_node(['-r', '__ns:=/left', '--params-file', str(path)]):
+        pass
+    output = capfd.readouterr().err
+    assert f"params file {path}: none of its entries ['dynamics_node'] applies to this " \
+        'node, /left/dynamics_node' in output, output
+    assert "robot_model 'panda'" in output, 'the file should not have applied'
 
 
 @pytest.mark.parametrize('key, fqn, matches', [

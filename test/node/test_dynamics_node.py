@@ -13,30 +13,41 @@
 # limitations under the License.
 
 
-"""dynamics_node over real DDS: every topic, layout, stamp, parameter and failure.
+"""The outputs of a real dynamics_node over real DDS, against the core.
 
-Expected values come from the core (:class:`DynamicsModel`, itself checked
-against the seed's identities in test_dynamics.py) and, for the wrench term,
-from Pinocchio's Jacobian directly, so that a wrong sign, frame, joint order
-or layout in the node fails here.
+One Panda node serves the module: every always-published output's values, joint names,
+stamps and layouts, matched by joint name whatever the order and extra joints; the
+wrench in three frames and the reference acceleration; rejected samples; runtime
+parameters through the parameter services; huge values and every optional output
+crossing DDS; the latched ~/payload for a late subscriber. Two more nodes serve
+side by side in namespaces. Expected values come from the core (:class:`DynamicsModel`,
+itself checked against the seed's identities in test_dynamics.py) and, for the wrench
+term, from Pinocchio's Jacobian directly, so that a wrong sign, frame, joint order or
+layout in the node fails here. (The node's logic in-process: test_inputs.py and the
+others; start-up errors: test_start_up.py; signals: test_signals.py.)
 """
 
 import math
-import signal
 
+from geometry_msgs.msg import InertiaStamped
+from geometry_msgs.msg import WrenchStamped
 import numpy as np
 import pinocchio as pin
 import pytest
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Float64
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 from manip_dynamics import DynamicsModel
 from manip_dynamics import Friction
+from manip_dynamics.node.outputs import OUTPUTS
 from ros_harness import joint_state
 from ros_harness import matrix
-from ros_harness import run_to_exit
 from ros_harness import Session
 from ros_harness import wrench
 
@@ -60,6 +71,7 @@ def panda():
     session = Session({'robot_model': 'panda', 'friction': {'viscous': VISCOUS,
                                                             'coulomb': COULOMB},
                        'acceleration_source': 'topic', 'wrench_timeout': 30.0})
+    session.link(joint_state(PANDA, np.zeros(7)))
     yield session
     assert session.close() == 0
 
@@ -124,7 +136,6 @@ def test_wrench_frames_and_sign(panda, core, frame):
     """J^T h_e with h_e in base, end-effector and another frame's axes, by Pinocchio's J."""
     q = np.array([0.3, -0.4, 0.2, -1.8, 0.1, 1.5, 0.6])
     h = np.array([3.0, -2.0, 10.0, 0.4, -0.3, 0.2])
-    panda.wrenches.publish(wrench(frame, h))
     pm = core.pinocchio_model
     data = pm.createData()
     pin.framesForwardKinematics(pm, data, q)
@@ -137,27 +148,28 @@ def test_wrench_frames_and_sign(panda, core, frame):
     def applied():
         out = panda.exchange(joint_state(PANDA, q))
         return np.allclose(out['external_torques'].effort, expected, atol=1e-9)
-    panda.probe.spin_until(applied, 10.0, f'wrench in {frame} applied', panda.node)
+    panda.publish_until(panda.wrenches, wrench(frame, h), applied, f'wrench in {frame} applied')
     out = panda.exchange(joint_state(PANDA, q))
     terms = core.compute(q, h_e=h, wrench_frame=frame, friction=FRICTION)
     check_terms(out, terms, (12, 345))
     np.testing.assert_allclose(
         out['torques'].effort, core.gravity_torques(q) + expected, atol=1e-9,
         err_msg='tau = g + J^T h_e at rest')
-    panda.wrenches.publish(wrench('panda_link0', np.zeros(6)))
-    panda.probe.spin_until(
+    panda.publish_until(
+        panda.wrenches, wrench('panda_link0', np.zeros(6)),
         lambda: not np.any(panda.exchange(joint_state(PANDA, q))['external_torques'].effort),
-        10.0, 'zero wrench applied', panda.node)
+        'zero wrench applied')
 
 
 def test_unknown_and_empty_wrench_frame_rejected(panda):
     """An unknown or empty frame_id is rejected with a warning; the old wrench stays."""
     q = np.zeros(7)
-    panda.wrenches.publish(wrench('no_such_frame', [1, 2, 3, 0, 0, 0]))
-    panda.wrenches.publish(wrench('', [1, 2, 3, 0, 0, 0]))
-    panda.probe.spin_until(lambda: 'no_such_frame' in panda.node.output()
-                           and 'empty header.frame_id' in panda.node.output(), 10.0,
-                           'warnings about no_such_frame and the empty frame_id', panda.node)
+    panda.publish_until(panda.wrenches, wrench('no_such_frame', [1, 2, 3, 0, 0, 0]),
+                        lambda: 'no_such_frame' in panda.node.output(),
+                        'the warning about no_such_frame')
+    panda.publish_until(panda.wrenches, wrench('', [1, 2, 3, 0, 0, 0]),
+                        lambda: 'empty header.frame_id' in panda.node.output(),
+                        'the warning about the empty frame_id')
     out = panda.exchange(joint_state(PANDA, q))
     assert not np.any(out['external_torques'].effort)
 
@@ -173,18 +185,17 @@ def test_reference_acceleration(panda, core):
     # a reference naming a joint the model does not have is rejected (README, issue #13)
     extra = JointTrajectory(joint_names=PANDA + ['extra'], points=[JointTrajectoryPoint(
         accelerations=[5.0] * 8)])
-    panda.references.publish(extra)
-    panda.probe.spin_until(lambda: "unknown joint(s) ['extra']" in panda.node.output(), 10.0,
-                           'the rejection of the extra joint', panda.node)
+    panda.publish_until(panda.references, extra,
+                        lambda: "unknown joint(s) ['extra']" in panda.node.output(),
+                        'the rejection of the extra joint')
     ref.joint_names = [PANDA[i] for i in order]
     ref.points = [JointTrajectoryPoint(accelerations=[float(qdd[i]) for i in order])]
-    panda.references.publish(ref)
     terms = core.compute(q, qd, qdd, friction=FRICTION)
 
     def applied():
         out = panda.exchange(joint_state(PANDA, q, qd))
         return np.allclose(out['torques'].effort, terms.tau, atol=1e-9)
-    panda.probe.spin_until(applied, 10.0, 'reference acceleration applied', panda.node)
+    panda.publish_until(panda.references, ref, applied, 'reference acceleration applied')
     out = panda.exchange(joint_state(PANDA, q, qd))
     check_terms(out, terms, (12, 345))
     # B qdd really is in tau: the same state at zero acceleration differs by B qdd
@@ -193,11 +204,11 @@ def test_reference_acceleration(panda, core):
         terms.B @ qdd, atol=1e-9)
     zero = JointTrajectory(joint_names=PANDA,
                            points=[JointTrajectoryPoint(accelerations=[0.0] * 7)])
-    panda.references.publish(zero)
-    panda.probe.spin_until(
+    panda.publish_until(
+        panda.references, zero,
         lambda: np.allclose(panda.exchange(joint_state(PANDA, q, qd))['torques'].effort,
                             core.compute(q, qd, friction=FRICTION).tau, atol=1e-9),
-        10.0, 'zero reference applied', panda.node)
+        'zero reference applied')
 
 
 @pytest.mark.parametrize('bad', [
@@ -266,54 +277,6 @@ def test_parameter_defaults_are_resolved(panda):
     assert values == [PANDA, 'panda_hand', PANDA, [0.0] * 7, 'panda', 30.0]
 
 
-def test_wrench_timeout():
-    """A wrench older than wrench_timeout is no longer applied."""
-    session = Session({'robot_model': 'ur5', 'end_effector_frame': 'tool0',
-                       'wrench_timeout': 0.3}, namespace='timeout')
-    try:
-        core = DynamicsModel.from_robot_name('ur5', end_effector_frame='tool0')
-        q = np.array([0.1, -1.0, 1.2, -0.4, 0.3, 0.2])
-        h = [0.0, 0.0, -20.0, 0.0, 0.0, 0.0]
-        expected = core.compute(q, h_e=h).external
-        session.publish_until_output(joint_state(core.joint_names, q))
-        session.wrenches.publish(wrench('world', h))
-        session.probe.spin_until(
-            lambda: np.allclose(session.exchange(joint_state(core.joint_names, q))
-                                ['external_torques'].effort, expected, atol=1e-9),
-            10.0, 'wrench applied', session.node)
-        session.probe.spin_until(
-            lambda: not np.any(session.exchange(joint_state(core.joint_names, q))
-                               ['external_torques'].effort),
-            5.0, 'wrench expired after 0.3 s', session.node)
-    finally:
-        assert session.close() == 0, session.node.output()
-
-
-def test_command_joints_and_gravity_exclusion():
-    """~/effort_command follows command_joints and leaves g out when asked."""
-    command = list(reversed(PANDA))
-    session = Session({'robot_model': 'panda', 'command_joints': command,
-                       'command_excludes_gravity': True}, namespace='command')
-    try:
-        core = DynamicsModel.from_robot_name('panda')
-        q = np.linspace(0.1, 0.7, 7)
-        qd = np.linspace(-0.3, 0.3, 7)
-        session.publish_until_output(joint_state(PANDA, q, qd))
-        out = session.exchange(joint_state(PANDA, q, qd))
-        terms = core.compute(q, qd)
-        dims = out['effort_command'].layout.dim
-        assert [d.size for d in dims] == [7]
-        np.testing.assert_allclose(out['effort_command'].data, (terms.tau - terms.g)[::-1],
-                                   atol=1e-12)
-        np.testing.assert_allclose(out['torques'].effort, terms.tau, atol=1e-12)
-        results = session.set_parameters(command_excludes_gravity=False)
-        assert results[0].successful
-        out = session.exchange(joint_state(PANDA, q, qd))
-        np.testing.assert_allclose(out['effort_command'].data, terms.tau[::-1], atol=1e-12)
-    finally:
-        assert session.close() == 0, session.node.output()
-
-
 def test_namespaced_instances_side_by_side():
     """Two instances under namespaces serve their own robots on their own topics."""
     left = Session({'robot_model': 'panda'}, namespace='left')
@@ -336,118 +299,72 @@ def test_namespaced_instances_side_by_side():
         assert right.close() == 0
 
 
-def test_differentiated_acceleration():
-    """acceleration_source differentiate: qdd from stamped velocities, filtered."""
-    cutoff = 5.0
-    session = Session({'robot_model': 'panda', 'acceleration_source': 'differentiate',
-                       'acceleration_filter_cutoff': cutoff}, namespace='differentiate')
-    try:
-        core = DynamicsModel.from_robot_name('panda')
-        q = np.full(7, 0.1)
-        first = joint_state(PANDA, q, np.zeros(7), stamp=(10, 0))
-        session.publish_until_output(first)
-        out = session.exchange(joint_state(PANDA, q, np.zeros(7), stamp=(11, 0)))
-        np.testing.assert_allclose(out['torques'].effort, core.gravity_torques(q), atol=1e-9)
-        qd = np.full(7, 0.01)
-        out = session.exchange(joint_state(PANDA, q, qd, stamp=(11, 10_000_000)))
-        dt = 0.01
-        alpha = dt / (dt + 1.0 / (2 * math.pi * cutoff))
-        qdd = alpha * qd / dt
-        np.testing.assert_allclose(out['torques'].effort, core.compute(q, qd, qdd).tau,
-                                   atol=1e-9)
-        # a non-increasing stamp gives qdd = 0
-        out = session.exchange(joint_state(PANDA, q, qd, stamp=(11, 0)))
-        np.testing.assert_allclose(out['torques'].effort, core.compute(q, qd).tau, atol=1e-9)
-    finally:
-        assert session.close() == 0, session.node.output()
+def all_finite(msg):
+    """Say whether every float of an output message is finite."""
+    if isinstance(msg, Float64MultiArray):
+        return bool(np.isfinite(msg.data).all())
+    if isinstance(msg, JointTrajectory):
+        p = msg.points[0]
+        return all(np.isfinite(a).all() for a in (p.positions, p.velocities, p.accelerations))
+    if isinstance(msg, JointState):
+        return all(np.isfinite(a).all() for a in (msg.position, msg.velocity, msg.effort))
+    if isinstance(msg, WrenchStamped):
+        f, m = msg.wrench.force, msg.wrench.torque
+        return bool(np.isfinite([f.x, f.y, f.z, m.x, m.y, m.z]).all())
+    if isinstance(msg, Float64):
+        return math.isfinite(msg.data)
+    return True
 
 
-def test_robot_description_topic():
-    """With use_robot_description_topic, the node waits, then serves the published URDF."""
-    from rclpy.qos import DurabilityPolicy
-    from rclpy.qos import QoSProfile
-    from rclpy.qos import ReliabilityPolicy
+#: The outputs the session does not listen to by default: switched on by a parameter,
+#: or published only for samples with efforts (or where a joint has an effort limit).
+OPTIONAL = [(o.topic[2:], o.msg_type) for o in OUTPUTS
+            if o.needs_efforts or o.enabled_by is not None or o.topic == '~/payload_capacity']
 
-    from manip_dynamics.core.robot_model import urdf_from_file
-    from manip_dynamics.core.robot_model import urdf_path_from_robot_name
 
-    urdf = urdf_from_file(urdf_path_from_robot_name('ur5'))
-    session = Session({'use_robot_description_topic': True, 'robot_model': 'panda'},
-                      namespace='description')
-    try:
-        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+def test_every_optional_output_crosses_dds(panda, core):
+    """A sample with efforts: each optional output arrives, stamped as the sample."""
+    for name, msg_type in OPTIONAL:
+        panda.subscribe(name, msg_type, wait=False)
+    panda.probe.wait_matched(panda.node)
+    q = np.array([0.3, -0.4, 0.2, -1.8, 0.1, 1.5, 0.6])
+    msg = joint_state(PANDA, q, np.zeros(7), core.gravity_torques(q), stamp=(70, 1))
+    panda.probe.clear()
+    # Re-sent until each publisher of the node has matched the probe and answered.
+    panda.publish_until(panda.states, msg,
+                        lambda: all(panda.outputs(name) for name, _ in OPTIONAL),
+                        f'every optional output {[name for name, _ in OPTIONAL]}')
+    for name, msg_type in OPTIONAL:
+        received = panda.outputs(name)[-1]
+        assert isinstance(received, msg_type), name
+        if hasattr(received, 'header'):
+            assert (received.header.stamp.sec, received.header.stamp.nanosec) == (70, 1), name
+
+
+def test_huge_efforts_cross_dds_finite(panda):
+    """Efforts of 1e308 over DDS: whatever the estimates publish is finite."""
+    for name, msg_type in OPTIONAL:
+        panda.subscribe(name, msg_type, wait=False)
+    panda.probe.wait_matched(panda.node)
+    for k in range(3):
+        panda.exchange(joint_state(PANDA, np.full(7, 0.1), np.full(7, 0.1), np.full(7, 1e308),
+                                   stamp=(80 + k, 0)))
+    panda.drain()
+    for name, _ in OPTIONAL:
+        assert all(all_finite(m) for m in panda.outputs(name)), name
+
+
+def test_the_payload_is_latched_for_a_late_subscriber(panda):
+    """A subscriber that comes late gets the payload in use, then each change."""
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        core = DynamicsModel.from_urdf(urdf)
-        q = np.full(6, 0.4)
-        session.probe.clear()
-        session.states.publish(joint_state(core.joint_names, q))
-        session.probe.spin_until(lambda: 'waiting for the robot_description' in
-                                 session.node.output(), 10.0, 'waiting log', session.node)
-        assert not session.outputs('torques'), 'computed before the description arrived'
-        description = session.probe.publisher('/description/robot_description', String, qos)
-        description.publish(String(data='<robot name="broken"><link name="a"/>'))
-        session.probe.spin_until(lambda: 'robot_description topic rejected' in
-                                 session.node.output(), 10.0, 'rejection', session.node)
-        description.publish(String(data=urdf))
-        session.publish_until_output(joint_state(core.joint_names, q))
-        out = session.exchange(joint_state(core.joint_names, q))
-        np.testing.assert_allclose(out['gravity_torques'].effort, core.gravity_torques(q),
-                                   atol=1e-12)
-    finally:
-        assert session.close() == 0, session.node.output()
-
-
-@pytest.mark.parametrize('parameters, needle', [
-    ({'joints': ['panda_joint1', 'no_such_joint']}, "joints: unknown joint 'no_such_joint'"),
-    ({'friction': {'viscous': [0.1, 0.2]}}, 'friction.viscous: expected length 7'),
-    ({'friction': {'coulomb': [0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0]}},
-     'friction.coulomb[3] (panda_joint4): must be finite and >= 0'),
-    ({'armature': [0.1] * 3}, 'armature: expected length 7'),
-    ({'gravity': [0.0, -9.81]}, 'gravity: expected length 3'),
-    ({'end_effector_frame': 'no_frame'}, "end_effector_frame: unknown frame 'no_frame'"),
-    ({'urdf_path': '/no/such/robot.urdf'},
-     "urdf_path: cannot load robot model from urdf file '/no/such/robot.urdf': no such file"),
-    ({'robot_description': '<robot name="x"><link name="a"/>'}, 'robot_description: '),
-    ({'robot_description': '<notarobot/>'}, 'expected <robot>'),
-    ({'robot_model': 'no_such_robot'},
-     "robot_model: cannot load robot model from robot_model 'no_such_robot': unknown"),
-    ({'acceleration_source': 'guess'},
-     'acceleration_source: must be one of zero, topic, differentiate'),
-    ({'command_joints': ['panda_joint9']}, "command_joints: unknown joint 'panda_joint9'"),
-    ({'joints': 3}, "parameter 'joints': expected type STRING_ARRAY"),
-])
-def test_bad_yaml_exits_nonzero(parameters, needle):
-    """Each bad configuration exits non-zero within seconds with one clear message."""
-    code, output, seconds = run_to_exit(parameters)
-    assert code != 0, output
-    assert seconds < 10.0
-    assert needle in output, output
-    assert 'Traceback' not in output, output
-    assert output.count('configuration error') == 1, output
-
-
-def test_integer_yaml_lists_are_accepted():
-    """YAML integers for double arrays ([0, 0, -9]) are accepted as doubles."""
-    session = Session({'robot_model': 'ur5', 'gravity': [0, 0, -5], 'wrench_timeout': 1},
-                      namespace='integers')
+    panda.subscribe('payload', InertiaStamped, latched)
+    payloads = panda.outputs('payload')
+    panda.probe.spin_until(lambda: payloads, 10.0, 'the latched ~/payload', panda.node)
+    assert payloads[-1].header.frame_id == 'panda_hand' and payloads[-1].inertia.m == 0.0
     try:
-        assert session.get_parameters('gravity', 'wrench_timeout') == [[0.0, 0.0, -5.0], 1.0]
-        core = DynamicsModel.from_robot_name('ur5', gravity=[0.0, 0.0, -5.0])
-        q = np.full(6, 0.2)
-        session.publish_until_output(joint_state(core.joint_names, q))
-        out = session.exchange(joint_state(core.joint_names, q))
-        np.testing.assert_allclose(out['gravity_torques'].effort, core.gravity_torques(q),
-                                   atol=1e-12)
+        assert all(r.successful for r in panda.set_parameters(payload__mass=1.5))
+        panda.probe.spin_until(lambda: payloads[-1].inertia.m == 1.5, 10.0,
+                               '~/payload with 1.5 kg', panda.node)
     finally:
-        assert session.close() == 0, session.node.output()
-
-
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
-def test_signals_exit_cleanly(sig):
-    """SIGINT and SIGTERM end the node with exit code 0 and no traceback."""
-    session = Session({'robot_model': 'panda'}, namespace='signals')
-    session.publish_until_output(joint_state(PANDA, np.zeros(7)))
-    session.probe.close()
-    code = session.node.stop(sig, timeout=5.0)
-    assert code == 0, session.node.output()
-    assert 'Traceback' not in session.node.output()
+        assert all(r.successful for r in panda.set_parameters(payload__mass=0.0))

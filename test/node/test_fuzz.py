@@ -16,17 +16,17 @@
 """Fuzzing a running dynamics_node over DDS with malformed messages of every class.
 
 More than 10,000 bad JointState, WrenchStamped and JointTrajectory messages
-go to one node. Afterwards it must be alive, must not have published a
-single NaN or infinity on any topic, must answer the next valid sample
-correctly within a second, and must have logged throttled warnings rather
-than one line per bad message.
+go to one node, paced by its answers to a valid sample after every few, so that
+it handles every one. Afterwards it must be alive, must have counted each,
+must not have published a single NaN or infinity on any topic, must answer the
+next valid sample correctly within a second, and must have logged throttled
+warnings rather than one line per bad message.
 """
 
 import math
 import re
 import time
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from sensor_msgs.msg import JointState
@@ -42,7 +42,10 @@ from ros_harness import wrench
 PANDA = [f'panda_joint{i}' for i in range(1, 8)]
 MESSAGES = 10_500
 HUGE = 100_000
-RATE = 3000.0
+#: Bad messages per topic between two valid markers (the readers keep the last 5).
+CHUNK = 4
+#: Stamp seconds of the markers (the fuzz's own valid stamps are 0 and 5).
+MARKER_SEC = 7
 
 
 def bad_joint_states(rng):
@@ -138,41 +141,62 @@ def test_fuzz_then_serve():
         core = DynamicsModel.from_robot_name('panda')
         rng = np.random.default_rng(7)
         session.publish_until_output(joint_state(PANDA, np.zeros(7)))
+        # The wrench and reference readers too have matched once one rejection of each
+        # is counted (re-sent until then: a rejected message changes nothing).
+        for publisher, msg, key in (
+                (session.wrenches, next(bad_wrenches()), 'rejected_external_wrench'),
+                (session.references, next(bad_references()),
+                 'rejected_reference_acceleration')):
+            session.publish_until(publisher, msg,
+                                  lambda: int(diagnostics(session).get(key, 0)) > 0,
+                                  f'{key} counted')
         before = wait_drained(session)
         states, wrenches, references = bad_joint_states(rng), bad_wrenches(), bad_references()
         sent = {'joint_states': 0, 'external_wrench': 0, 'reference_acceleration': 0}
         start = time.monotonic()
+
+        def marked():
+            """Send a valid sample and wait for its answer: the node took all before it."""
+            marker = (MARKER_SEC, len(markers))
+            markers.append(marker)
+            session.states.publish(joint_state(PANDA, np.zeros(7), stamp=marker))
+            session.probe.spin_until(
+                lambda: any((m.header.stamp.sec, m.header.stamp.nanosec) == marker
+                            for m in session.outputs('torques')), 10.0,
+                f'the answer to marker {marker}', session.node)
+            session.outputs('torques').clear()
+        markers = []
         while sum(sent.values()) < MESSAGES:
-            session.states.publish(next(states))
-            session.wrenches.publish(next(wrenches))
-            session.references.publish(next(references))
-            for key in sent:
-                sent[key] += 1
-            if sent['joint_states'] % 20 == 0:
-                session.probe.executor.spin_once(timeout_sec=0.0)
-            # Pace to RATE messages/s, evenly: joint_states is keep-last 5, so a
-            # back-to-back burst would be dropped from the old end by design.
-            ahead = sum(sent.values()) / RATE - (time.monotonic() - start)
-            if ahead > 0:
-                time.sleep(ahead)
+            for _ in range(CHUNK):
+                session.states.publish(next(states))
+                session.wrenches.publish(next(wrenches))
+                session.references.publish(next(references))
+                for key in sent:
+                    sent[key] += 1
+            # Paced by the node's answers, no reader (keep-last 5) drops a message.
+            marked()
         fuzz_seconds = time.monotonic() - start
         for _ in range(3):
             session.states.publish(huge_joint_state())
+        marked()
         after = wait_drained(session)
         assert session.node.alive(), session.node.output()
 
-        processed = (int(after['samples_accepted']) + int(after['samples_rejected'])
-                     - int(before['samples_accepted']) - int(before['samples_rejected']))
-        assert processed >= 0.5 * sent['joint_states'], (
-            f'the node processed {processed} of {sent["joint_states"]} joint states sent')
+        def handled(values):
+            keys = ('samples_accepted', 'samples_rejected', 'samples_ignored')
+            return sum(int(values[k]) for k in keys)
+        processed = handled(after) - handled(before)
+        assert processed == sent['joint_states'] + len(markers) + 3, (
+            f'the node handled {processed} of the {sent["joint_states"]} joint states, '
+            f'{len(markers)} markers and 3 huge ones sent')
         assert int(after['rejected.missing_joint']) > 0
         assert int(after['rejected.non_finite']) > 0
         assert int(after['rejected.length_mismatch']) > 0
         assert int(after['rejected.duplicate_joint']) > 0
         assert int(after['rejected.overflow']) > 0
-        assert int(after['rejected_external_wrench']) > 0.5 * sent['external_wrench']
-        assert int(after['rejected_reference_acceleration']) > \
-            0.5 * sent['reference_acceleration']
+        for topic in ('external_wrench', 'reference_acceleration'):
+            rejected = int(after[f'rejected_{topic}']) - int(before[f'rejected_{topic}'])
+            assert rejected > 0.5 * sent[topic], f'{rejected} of {sent[topic]} {topic} rejected'
 
         outputs = [m for topic, msgs in session.probe.received.items()
                    if topic != '/diagnostics' for m in msgs]
@@ -201,16 +225,3 @@ def test_fuzz_then_serve():
         assert 'Traceback' not in log
     finally:
         assert session.close() == 0, session.node.output()
-
-
-def test_stamp_edge_cases_are_served():
-    """Zero and backwards stamps are still valid samples: served, with the stamp copied."""
-    session = Session({'robot_model': 'panda'}, namespace='stamps')
-    try:
-        session.publish_until_output(joint_state(PANDA, np.zeros(7)))
-        for stamp in ((100, 0), (0, 0), (50, 0)):
-            msg = joint_state(PANDA, np.full(7, 0.2), stamp=stamp)
-            out = session.exchange(msg)
-            assert out['torques'].header.stamp == Time(sec=stamp[0], nanosec=stamp[1])
-    finally:
-        assert session.close() == 0
