@@ -4,7 +4,9 @@
 #                         source and a live terminal view; Ctrl-C stops all (ROBOT=ur5: UR5)
 #   make node             only dynamics_node on config/$(ROBOT).yaml
 #   make plot             write dynamics_$(ROBOT).png: tau split into its terms, and the energies
-#   make test             the whole test suite
+#   make test             the whole test suite; TESTS=<paths or node ids> runs only those,
+#                         e.g. make test TESTS=test/core/test_terms.py (doc/contributing.md)
+#   make test-core        the tests that need no ROS (core, tools), with ROS unimportable
 #   make terms            print the dynamic terms of $(ROBOT) at a sample state
 #   make bench            benchmarks, ~6 min: writes BENCHMARKS.md (BENCH_ARGS=--quick: ~2 min)
 #   make docs             regenerate the parameter table and config/reference.yaml from the schema
@@ -17,11 +19,15 @@ STAMP := $(VENV)/.installed
 ROBOT ?= panda
 CONFIG ?= config/$(ROBOT).yaml
 PYTEST_ARGS ?=
+#: What `make test` runs: paths or pytest node ids (test/x.py::test_y), space-separated.
+TESTS ?= test
+#: What `make test-core` runs: the tests that need no rclpy and no DDS.
+CORE_TESTS ?= test/core test/tools test/node/test_resets.py
 # Keep DDS discovery on this machine.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export RCUTILS_COLORIZED_OUTPUT ?= 0
 
-.PHONY: venv run node plot test terms lint docs clean
+.PHONY: venv run node plot test test-core terms lint docs clean
 
 venv: $(STAMP)
 
@@ -46,7 +52,10 @@ terms: $(STAMP)
 	$(BIN)/dynamics_terms --robot $(ROBOT)
 
 test: $(STAMP)
-	$(BIN)/python -m pytest test $(PYTEST_ARGS)
+	$(BIN)/python -m pytest $(TESTS) $(PYTEST_ARGS)
+
+test-core: $(STAMP)
+	$(BIN)/python -m pytest --no-ros $(CORE_TESTS) $(PYTEST_ARGS)
 
 # Not part of `make test`: timing needs a quiet machine and minutes.
 BENCH_ARGS ?=

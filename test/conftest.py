@@ -38,8 +38,10 @@ os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
 os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE',
                       os.path.join(HERE, 'fastdds_discovery.xml'))
 
-# The shared helpers (checks, ros_harness) live here, beside the mirrored test folders.
+# The shared helpers (checks, ros_harness) live here, beside the mirrored test folders;
+# the in-process node (inprocess) in node/.
 sys.path.insert(0, HERE)
+sys.path.insert(1, os.path.join(HERE, 'node'))
 
 #: Top-level packages that --no-ros refuses to import: rclpy, the message packages and
 #: the launch system.

@@ -216,8 +216,13 @@ def test_ros2_run_path_serves_torques(built, tmp_path):
         q = np.array([0.1, -0.4, 0.2, -2.0, 0.1, 1.6, 0.7])
         qd = np.linspace(-0.3, 0.3, 7)
         msg = JointState(name=list(model.joint_names), position=list(q), velocity=list(qd))
-        states.publish(msg)
-        probe.spin_until(lambda: probe.received[torques], 20.0, '~/torques', node)
+
+        def answered():
+            # Re-sent until answered: the node's reader may match the probe's writer
+            # after the probe's side of the match is complete.
+            states.publish(msg)
+            return probe.received[torques]
+        probe.spin_until(answered, 20.0, '~/torques', node)
         answer = probe.received[torques][0]
     finally:
         probe.close()

@@ -164,14 +164,19 @@ def demo_friction(robot):
 
 
 def assert_every_term_shown(found, robot, joints):
-    """The first tables show B qdd, friction and J^T h_e non-zero, friction as configured."""
+    """The first tables show B qdd, friction and J^T h_e non-zero, friction as configured.
+
+    Friction (from the joint states' qd) shows from the first table on; B qdd and J^T h_e
+    come on topics of their own, which the node may match a little after joint_states.
+    """
     first = found[:FIRST_TABLES]
     viscous, coulomb, eps = demo_friction(robot)
     table = np.array([first[0][2][name] for name in joints])
-    assert np.abs(table[:, 6]).max() > 0.01, f'B qdd is zero in the first table:\n{table}'
     assert np.abs(table[:, 4]).max() > 0.01, f'friction is zero in the first table:\n{table}'
-    external = [np.abs(np.array([rows[n] for n in joints])[:, 5]).max() for _, _, rows in first]
-    assert max(external) > 0.1, f'J^T h_e zero in all of the first {len(first)} tables'
+    for column, what, least in ((6, 'B qdd', 0.01), (5, 'J^T h_e', 0.1)):
+        shown = [np.abs(np.array([rows[n] for n in joints])[:, column]).max()
+                 for _, _, rows in first]
+        assert max(shown) > least, f'{what} zero in all of the first {len(first)} tables'
     for _, _, rows in first:
         table = np.array([rows[name] for name in joints])
         qd = table[:, 1]

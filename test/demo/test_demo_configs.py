@@ -26,14 +26,14 @@ else.
 import os
 
 from geometry_msgs.msg import WrenchStamped
-from node.inprocess import InProcessNode  # test/node/inprocess.py
-from node.inprocess import state
 import numpy as np
 import pytest
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 import yaml
 
+from inprocess import InProcessNode
+from inprocess import state
 from manip_dynamics.demo import launcher as demo_launcher
 from manip_dynamics.demo.plant import DemoEfforts
 from manip_dynamics.node.config import load_config
