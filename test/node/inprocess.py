@@ -240,7 +240,7 @@ class LogRecorder:
         self.lines.append(('ERROR', text))
 
     def texts(self, level=None):
-        """Return the recorded texts (of ``level`` only, if given)."""
+        """Return what was recorded (at ``level`` only, if given), as a list of texts."""
         return [text for lvl, text in self.lines if level in (None, lvl)]
 
     def has(self, needle):
