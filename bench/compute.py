@@ -65,10 +65,10 @@ import numpy as np
 import rclpy
 
 import manip_dynamics
-from manip_dynamics.node.outputs import OUTPUTS
+from manip_dynamics.node.interface import OUTPUTS
 
 #: Whether each output needs the measured efforts.
-NEEDS_EFFORTS = {output.topic: output.needs_efforts for output in OUTPUTS}
+NEEDS_EFFORTS = {e.name: e.output.needs_efforts for e in OUTPUTS}
 #: Stripped from file names in profiles.
 REPO_PREFIX = manip_dynamics.__file__.rsplit('manip_dynamics/', 1)[0]
 

@@ -45,16 +45,16 @@ from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from manip_dynamics.node.outputs import OUTPUTS
+from manip_dynamics.node.interface import OUTPUTS
 
 PROBE_COUNT = itertools.count()
 #: Outputs that a sample may legitimately skip: ~/payload_capacity is only published
 #: where a joint with an effort limit is loaded (a URDF may give no limits).
 CONDITIONAL_TOPICS = ('~/payload_capacity',)
 #: The seed's outputs (every sample, no parameter switches them off), with their types.
-OUTPUT_TOPICS = tuple((o.topic, o.msg_type) for o in OUTPUTS
-                      if not o.needs_efforts and o.enabled_by is None
-                      and o.topic not in CONDITIONAL_TOPICS)
+OUTPUT_TOPICS = tuple((o.name, o.type) for o in OUTPUTS
+                      if not o.output.needs_efforts and o.output.enabled_by is None
+                      and o.name not in CONDITIONAL_TOPICS)
 NODE = '/dynamics_node'
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -41,24 +41,15 @@ import sys
 import time
 import traceback
 
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
 import rclpy
 from rclpy.clock import Clock
 from rclpy.clock import ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy
-from rclpy.qos import HistoryPolicy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
-from sensor_msgs.msg import JointState
-from std_msgs.msg import String
-from std_srvs.srv import Trigger
-from trajectory_msgs.msg import JointTrajectory
 
 from manip_dynamics.core.errors import ConfigurationError
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.node import diagnostics
+from manip_dynamics.node import interface
 from manip_dynamics.node import params_files
 from manip_dynamics.node import runtime
 from manip_dynamics.node import served_model
@@ -71,7 +62,6 @@ from manip_dynamics.node.inputs import Rejection
 from manip_dynamics.node.inputs import WrenchLatch
 from manip_dynamics.node.model_source import load_from_parameters
 from manip_dynamics.node.model_source import SOURCE_PARAMETERS
-from manip_dynamics.node.outputs import OUTPUT_QOS
 from manip_dynamics.node.outputs import OutputSet
 from manip_dynamics.node.parameters import AtomicParameterService
 from manip_dynamics.node.parameters import ParameterManager
@@ -81,14 +71,6 @@ from manip_dynamics.node.serve import SampleServer
 from manip_dynamics.node.served_model import ServedModel
 
 NODE_NAME = 'dynamics_node'
-#: QoS of joint_states: reliable (what joint_state_broadcaster and drivers publish),
-#: keep-last 5, so a burst is dropped from the old end and the node serves the latest.
-JOINT_STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
-                             reliability=ReliabilityPolicy.RELIABLE)
-#: QoS of the robot_description topic, as robot_state_publisher publishes it.
-DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Parameters rclpy declares itself.
 ROS_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 #: Period of the staleness check [s].
@@ -119,25 +101,22 @@ class DynamicsNode(Node):
         self.loader = served_model.DescriptionLoader()
         self.reference = ReferenceLatch()
         snapshot = self.parameters.snapshot
-        self.outputs = OutputSet(self, snapshot)
+        #: Every publisher of the interface table, by name.
+        self.topics = {e.name: interface.create(self, e) for e in interface.INTERFACE
+                       if e.kind == 'out'}
+        self.outputs = OutputSet(self.topics, snapshot)
         self.server = SampleServer(self.outputs, self.wrench, self.reference, self.stats,
                                    self.log)
         self.server.use(served)
-        self.payload = PayloadFeature(self, self.server)
-        self.create_subscription(JointState, 'joint_states', self._on_joint_state,
-                                 JOINT_STATE_QOS)
-        self.create_subscription(WrenchStamped, '~/external_wrench',
-                                 self._guarded('external_wrench', self._on_wrench), OUTPUT_QOS)
-        self.create_subscription(JointTrajectory, '~/reference_acceleration',
-                                 self._guarded('reference_acceleration', self._on_reference),
-                                 OUTPUT_QOS)
+        self.payload = PayloadFeature(self, self.server, self.topics)
         #: What ~/reset_estimator resets: a component registers a callback returning
         #: a phrase (see Resets); the external-torque estimate is the first.
         self.resets = Resets()
         self.resets.register('external torques', self._reset_external_estimate)
         self.resets.register('payload estimator', self.payload.reset)
-        self.create_service(Trigger, '~/reset_estimator', self._on_reset_estimator)
-        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        for endpoint in interface.INTERFACE:
+            if endpoint.kind != 'out' and not endpoint.lazy:
+                self._serve(endpoint)
         # Timers on the steady clock: with use_sim_time and no /clock, ROS-time timers
         # never fire, and nothing would tell the user.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -149,9 +128,7 @@ class DynamicsNode(Node):
         self.create_timer(GRAPH_PERIOD_S, self._guarded('graph', self._check_graph),
                           clock=steady)
         if served is None:
-            self.create_subscription(String, 'robot_description',
-                                     self._guarded('robot_description', self._on_description),
-                                     DESCRIPTION_QOS)
+            self._serve(interface.BY_NAME['robot_description'])
             self.get_logger().info('waiting for the robot_description topic')
         else:
             self._log_ready(served)
@@ -213,13 +190,24 @@ class DynamicsNode(Node):
 
     # -- callbacks ------------------------------------------------------------------------
 
+    def _serve(self, endpoint):
+        """Create a subscription or service of the table, its callback guarded."""
+        where = endpoint.name.removeprefix('~/')
+        return interface.create(self, endpoint,
+                                self._guarded(where, interface.resolve(self, endpoint.handler)))
+
     def _guarded(self, where, callback):
-        """Wrap a callback so that an unexpected exception cannot end the node."""
+        """Wrap a callback so that an unexpected exception cannot end the node.
+
+        A service callback's response is returned; after an exception, the request's
+        response unchanged (a Trigger's success is then false).
+        """
         def run(*args):
             try:
-                callback(*args)
+                return callback(*args)
             except Exception as err:  # noqa: B902 - the node must outlive a bug here
                 self._callback_failed(where, err)
+                return args[1] if len(args) == 2 else None
         return run
 
     def _callback_failed(self, where, err):
@@ -326,7 +314,7 @@ class DynamicsNode(Node):
             msg.status.append(served.limits.status(self.get_fully_qualified_name(),
                                                    served.params.command_clamp_to_limits))
         msg.header.stamp = self.get_clock().now().to_msg()
-        self._diagnostics.publish(msg)
+        self.topics['/diagnostics'].publish(msg)
 
 
 def main(args=None):

@@ -35,11 +35,6 @@ import traceback
 
 from geometry_msgs.msg import InertiaStamped
 import numpy as np
-from rclpy.qos import DurabilityPolicy
-from rclpy.qos import HistoryPolicy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
-from std_srvs.srv import Trigger
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.estimation import external_torques
@@ -50,11 +45,6 @@ from manip_dynamics.core.payload_estimation import PayloadEstimator
 
 #: Samples stamped within this span are averaged into one estimator sample [s].
 FEED_PERIOD = 0.01
-#: ~/payload and ~/estimated_payload: reliable, transient local, keep-last 1, so a
-#: subscriber that joins later receives the last message.
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _payload_in_use(params):
@@ -206,17 +196,16 @@ class PayloadFeature:
     """~/payload, ~/estimate_payload, ~/estimated_payload and the estimator's reset.
 
     Args:
-        node: The rclpy node.
+        node: The rclpy node (its clock, name and logger).
         server: The :class:`~manip_dynamics.node.serve.SampleServer` (its ``served``).
+        topics: The node's publishers by name (``~/payload``, ``~/estimated_payload``).
     """
 
-    def __init__(self, node, server):
+    def __init__(self, node, server, topics):
         self._node = node
         self._server = server
-        self._payload = node.create_publisher(InertiaStamped, '~/payload', LATCHED_QOS)
-        self._estimated = node.create_publisher(InertiaStamped, '~/estimated_payload',
-                                                LATCHED_QOS)
-        node.create_service(Trigger, '~/estimate_payload', self._on_estimate)
+        self._payload = topics['~/payload']
+        self._estimated = topics['~/estimated_payload']
 
     def publish(self, served):
         """Publish the payload in use on ~/payload (at start, on every change, new model)."""
@@ -238,7 +227,8 @@ class PayloadFeature:
         forgotten = served.estimation.reset('on ~/reset_estimator')
         return f'restarted ({forgotten} samples with efforts forgotten)'
 
-    def _on_estimate(self, request, response):
+    def on_estimate(self, request, response):
+        """Serve ``~/estimate_payload`` (std_srvs/Trigger)."""
         try:
             response.success, response.message = self.estimate()
         except Exception as err:  # noqa: B902 - a bug must not end the node

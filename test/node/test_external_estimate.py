@@ -130,7 +130,7 @@ class Warnings:
 def diagnostics(node):
     """Return {status suffix: (level, message, values)} of the node's /diagnostics now."""
     sent = []
-    node.node._diagnostics.publish = sent.append
+    node.node.topics['/diagnostics'].publish = sent.append
     node.node._publish_diagnostics()
     return {s.name.split(': ', 1)[1]: (s.level, s.message, {v.key: v.value for v in s.values})
             for s in sent[0].status}

@@ -53,7 +53,7 @@ from manip_dynamics.core.robot_model import MAX_URDF_BYTES
 from manip_dynamics.core.robot_model import urdf_from_file
 from manip_dynamics.core.robot_model import urdf_path_from_robot_name
 from manip_dynamics.node import served_model
-from manip_dynamics.node.outputs import OUTPUTS
+from manip_dynamics.node.interface import OUTPUTS
 from ros_harness import joint_state
 from ros_harness import node_command
 from ros_harness import NodeProcess
@@ -66,7 +66,7 @@ from ros_harness import topic
 from ros_harness import wrench
 
 PANDA = [f'panda_joint{i}' for i in range(1, 8)]
-EXTRAS = [o.topic for o in OUTPUTS if o.topic != '~/torques']
+EXTRAS = [o.name for o in OUTPUTS if o.name != '~/torques']
 DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -387,7 +387,7 @@ def test_5_10_a_model_swap_owns_everything_sized_for_the_model():
 def test_3_estimates_over_dds_stay_finite():
     """Huge efforts over DDS: whatever the estimates publish is finite."""
     session = Session({'robot_model': 'panda'}, namespace='huge')
-    for name, msg_type in ((o.topic[2:], o.msg_type) for o in OUTPUTS if o.needs_efforts):
+    for name, msg_type in ((o.name[2:], o.type) for o in OUTPUTS if o.output.needs_efforts):
         session.probe.subscribe(topic(name, session.ns), msg_type)
     session.probe.wait_matched(session.node)
     try:
@@ -396,8 +396,8 @@ def test_3_estimates_over_dds_stay_finite():
                                          np.full(7, 1e308), stamp=(10 + k, 0)))
         session.drain()
         for o in OUTPUTS:
-            if o.needs_efforts:
-                assert all(all_finite(m) for m in session.outputs(o.topic[2:])), o.topic
+            if o.output.needs_efforts:
+                assert all(all_finite(m) for m in session.outputs(o.name[2:])), o.name
     finally:
         assert session.close() == 0, session.node.output()
 
