@@ -210,7 +210,7 @@ def report(name, now, stats, served, last_state, stale, wrench, reference):
                               else 'model check failed at the latest state')
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         statuses.append(status)
-        warn, message, values = served.estimate.status()
+        warn, message, values = served.external_torques.status()
         status = DiagnosticStatus(name=f'{name}: external torques', hardware_id=name,
                                   message=message)
         status.level = DiagnosticStatus.WARN if warn else DiagnosticStatus.OK

@@ -63,9 +63,11 @@ from manip_dynamics.node.inputs import WrenchLatch
 from manip_dynamics.node.model_source import load_from_parameters
 from manip_dynamics.node.model_source import SOURCE_PARAMETERS
 from manip_dynamics.node.outputs import OutputSet
-from manip_dynamics.node.parameters import AtomicParameterService
 from manip_dynamics.node.parameters import ParameterManager
 from manip_dynamics.node.payload_feature import PayloadFeature
+from manip_dynamics.node.rclpy_adapter import AtomicParameterService
+from manip_dynamics.node.rclpy_adapter import check_rclpy
+from manip_dynamics.node.rclpy_adapter import parameter_overrides
 from manip_dynamics.node.resets import Resets
 from manip_dynamics.node.serve import SampleServer
 from manip_dynamics.node.served_model import ServedModel
@@ -88,6 +90,7 @@ class DynamicsNode(Node):
     """
 
     def __init__(self, params_files=(), **kwargs):
+        check_rclpy()
         kwargs.setdefault('start_parameter_services', False)
         super().__init__(NODE_NAME, **kwargs)
         self._parameter_service = AtomicParameterService(self)
@@ -167,7 +170,7 @@ class DynamicsNode(Node):
                 logger.info(f'params file {info.path}: integers in {info.coerced} read as '
                             'doubles')
         schema = self.parameters.schema
-        for name in self._parameter_overrides:
+        for name in parameter_overrides(self):
             if schema.spec(name) is None and name not in ROS_PARAMETERS and \
                     not name.startswith('qos_overrides.'):
                 close = difflib.get_close_matches(name, schema.names, n=1)
@@ -264,8 +267,8 @@ class DynamicsNode(Node):
                 self.get_logger().error(f'robot_description topic rejected, keeping the '
                                         f'current model: {error}')
                 continue
-            served.estimate.observer.reset('model')
-            served.estimation.restarted = 'with the robot_description that arrived'
+            served.external_torques.restart('model')
+            served.payload_feed.restarted = 'with the robot_description that arrived'
             self.server.use(served)
             if notes:
                 self.get_logger().warning(f'new robot_description: {"; ".join(notes)}; set '
@@ -287,7 +290,7 @@ class DynamicsNode(Node):
 
     def _reset_external_estimate(self):
         served = self.server.served
-        return None if served is None else served.estimate.reset()
+        return None if served is None else served.external_torques.reset()
 
     def _on_reset_estimator(self, request, response):
         response.success, response.message = self.resets.reset()

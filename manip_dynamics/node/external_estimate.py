@@ -14,23 +14,18 @@
 
 """The node's external-torque estimate, contact detection and wrench estimate, per model.
 
-:class:`ExternalEstimate` lives on a :class:`~manip_dynamics.node.served_model.ServedModel`
-(a model swap builds a new one: the observer restarts with the model). The hot path calls
-:meth:`ExternalEstimate.update` for every sample that carries all joints' efforts and
+:class:`ExternalTorques` lives on a :class:`~manip_dynamics.node.served_model.ServedModel`
+(a model swap builds a new one: the estimate restarts with the model). The hot path calls
+:meth:`ExternalTorques.update` for every sample that carries all joints' efforts and
 needs the estimate: an output that reads it is subscribed (``~/estimated_external_torques``,
 ``~/estimated_wrench``, ``~/contact``), or contact detection is on (a threshold set), which
-runs whether anyone listens or not. It gives tau_ext = J^T h_e [N·m], h_e the UNKNOWN wrench
-the end effector exerts on the environment (the seed's sign), from one of:
-
-* ``momentum_observer``: :class:`~manip_dynamics.core.observer.MomentumObserver` fed the
-  sample's stamp (never the wall clock), qd, tau_meas and the model's B, C, g, friction and
-  J^T h_known (the wrench of ``~/external_wrench``, part of the model): no qdd needed. It
-  restarts (estimate 0, integration from that sample's momentum) on the first sample, a
-  non-increasing stamp, a gap longer than ``joint_state_timeout``, ``~/reset_estimator``,
-  a change of estimator, and after samples that did not need the estimate.
-* ``inverse_dynamics``: tau_meas - tau, tau with qdd from ``acceleration_source`` and the
-  known wrench in it; ``~/reset_estimator`` stores the next residual as a bias
-  (:class:`~manip_dynamics.core.observer.ResidualTare`).
+runs whether anyone listens or not. The estimator ``external_torque_estimator`` names
+(:data:`~manip_dynamics.node.estimators.ESTIMATORS`: the momentum observer or the
+inverse-dynamics residual, behind one protocol) gives tau_ext = J^T h_e [N·m], h_e the
+UNKNOWN wrench the end effector exerts on the environment (the seed's sign), fed the
+sample's stamp (never the wall clock). A sample the estimator skips (a repeated or an
+older stamp) keeps the last estimate; when that persists, a throttled warning and
+/diagnostics name the likely cause.
 
 Then :class:`~manip_dynamics.core.contact.ContactDetector` (hysteresis) and, when asked
 for, the wrench by damped least squares
@@ -45,47 +40,52 @@ import numpy as np
 from manip_dynamics.core.contact import ContactDetector
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.errors import NonFiniteError
-from manip_dynamics.core.estimation import external_torques
-from manip_dynamics.core.observer import MomentumObserver
-from manip_dynamics.core.observer import ResidualTare
 from manip_dynamics.core.wrench_estimate import DEFAULT_RCOND
 from manip_dynamics.core.wrench_estimate import estimate_wrench
+from manip_dynamics.node.estimators import ESTIMATORS
 
-#: The values of ``external_torque_estimator``.
-ESTIMATORS = ('momentum_observer', 'inverse_dynamics')
-#: The terms either estimator reads (the outputs that need the estimate declare them).
+#: The terms every estimator reads (the outputs that need the estimate declare them).
 ESTIMATE_TERMS = frozenset(('B', 'C', 'g', 'friction', 'external', 'tau'))
 #: The terms a sample computes for contact detection with nobody subscribed (J: the
 #: force threshold's wrench estimate).
 DETECTION_TERMS = ESTIMATE_TERMS | {'J'}
+#: What a skipped sample's stamp says about the stream, for the warning and /diagnostics.
+SKIP_CAUSES = {
+    'same_stamp': ('joint_states stamps repeat (each state published twice, or a driver '
+                   'that does not stamp its messages: every stamp 0?)'),
+    'older_stamp': ('joint_states stamps go backwards (two publishers on joint_states with '
+                    'their own clocks, e.g. a driver and a simulator?)'),
+}
+#: /diagnostics turns WARN when more than this share of a period's samples was skipped.
+SKIP_WARN_SHARE = 0.01
 
 
-class ExternalEstimate:
+class ExternalTorques:
     """Everything of the external-torque estimate that belongs to one model.
 
     Args:
         model: The :class:`~manip_dynamics.core.model.DynamicsModel`.
 
     Attributes:
-        observer: The momentum observer; tare: the inverse-dynamics bias.
+        estimator: The :class:`~manip_dynamics.node.estimators.TorqueEstimator` in use
+            (None until the first configure).
         detector: The contact detector (off until a threshold is set).
-        estimator: The ``external_torque_estimator`` in use.
         detecting: Whether contact detection is on (then every sample with efforts runs).
+        tau_ext: The last estimate [N·m] (the buffer the outputs read).
         wrench_frame: ``header.frame_id`` of ``~/estimated_wrench``.
         in_end_effector_axes: Whether the wrench is given in end-effector axes.
         last_wrench: The last :class:`~manip_dynamics.core.wrench_estimate.WrenchEstimate`.
+        samples: Samples estimated; failures: estimates that failed; restarts: estimator
+            restarts; last_restart: (reason, stamp [s]) of the last one; skipped: samples
+            skipped by their stamps, by cause.
     """
 
     def __init__(self, model):
         n = model.n
         self.model = model
-        self.observer = MomentumObserver(n, 50.0)
-        self.tare = ResidualTare(n)
+        self.estimator = None
         self.detector = ContactDetector(np.zeros(n), names=model.joint_names)
         self.tau_ext = np.zeros(n)
-        self._residual = np.zeros(n)
-        self.estimator = None
-        self.use_observer = True
         self.detecting = False
         self.running = False
         self.damping = 0.0
@@ -99,27 +99,30 @@ class ExternalEstimate:
         self.failures = 0
         self.restarts = 0
         self.last_restart = None
+        self.skipped = {cause: 0 for cause in SKIP_CAUSES}
+        self._window = {'samples': 0, 'skipped': 0, 'stamp_restarts': 0, 'cause': None}
         self._sec0 = None
         self._t = None
+
+    @property
+    def name(self):
+        """The ``external_torque_estimator`` in use."""
+        return None if self.estimator is None else self.estimator.name
 
     def configure(self, params):
         """Apply a parameter snapshot between two samples; the estimate's state is kept.
 
-        Choosing another estimator starts it afresh (the observer restarts, the
-        inverse-dynamics bias is forgotten, contact ends); a new gain, thresholds or
-        joint_state_timeout apply from the next sample on.
+        Choosing another estimator starts it afresh (a new estimator, contact ends); a
+        new gain, thresholds or joint_state_timeout apply from the next sample on.
         """
-        estimator = params.external_torque_estimator
-        if estimator != self.estimator:
+        name = params.external_torque_estimator
+        if name != self.name:
             if self.estimator is not None:
-                self.observer.reset('estimator')
-                self.tare.clear()
                 self.detector.reset()
                 self.running = False
-            self.estimator = estimator
-            self.use_observer = estimator == 'momentum_observer'
-        self.observer.gain = params.observer_gain
-        self.observer.max_gap = params.joint_state_timeout
+            self.estimator = ESTIMATORS[name](self.model.n)
+            self.estimator.restart('first' if self.samples == 0 else 'estimator')
+        self.estimator.configure(params)
         contact = params.contact
         self.detector.configure(contact.torque_thresholds or np.zeros(self.model.n),
                                 contact.release_ratio, contact.force_threshold)
@@ -132,22 +135,21 @@ class ExternalEstimate:
         self.wrench_frame = (self.model.end_effector_frame if self.in_end_effector_axes
                              else self.model.base_frame)
 
+    def restart(self, reason):
+        """Restart the estimator at the next sample (a new model, ...)."""
+        self.estimator.restart(reason)
+        self.running = False
+
     def reset(self):
-        """Zero the estimate in use (``~/reset_estimator``); return what was reset."""
+        """Tare the estimate in use (``~/reset_estimator``); return what was reset."""
         self.detector.reset()
-        if self.use_observer:
-            self.observer.reset('reset')
-            self.running = False
-            return ('momentum observer restarts at the next sample with efforts: the '
-                    'estimate is 0 there and follows the external torques from then on')
-        self.tare.reset()
-        return ('inverse-dynamics estimate: the residual of the next sample with efforts '
-                'becomes the bias subtracted from then on')
+        self.running = False
+        return self.estimator.reset()
 
     def idle(self):
         """Note a sample with efforts that did not need the estimate: restart when it does."""
         if self.running:
-            self.observer.reset('paused')
+            self.estimator.restart('paused')
             self.running = False
 
     def update(self, terms, sample, log):
@@ -157,7 +159,7 @@ class ExternalEstimate:
             terms: The sample's DynamicsTerms (B, C, g, friction, external, tau planned).
             sample: The :class:`~manip_dynamics.node.outputs.Sample` (with tau_meas); its
                 tau_ext (None if the estimate failed) and in_contact are set.
-            log: The node's ThrottledLog (a failed estimate, a contact onset).
+            log: The node's ThrottledLog (a failed estimate, a contact onset, stamps).
         """
         stamp = sample.header.stamp
         if self._sec0 is None:
@@ -165,18 +167,25 @@ class ExternalEstimate:
         # Relative to the first stamp: 1 ms steps stay exact to 1e-16 s, not 2e-7 s.
         t = (stamp.sec - self._sec0) + 1e-9 * stamp.nanosec
         tau_ext = self.tau_ext
+        estimator = self.estimator
+        window = self._window
+        window['samples'] += 1
         try:
-            if self.use_observer:
-                self.running = True
-                observer = self.observer
-                observer.update(t, terms.qd, sample.tau_meas, terms.B, terms.C, terms.g,
-                                terms.friction, terms.external, out=tau_ext)
-                if observer.last_restart is not None:
-                    self.restarts += 1
-                    self.last_restart = (observer.last_restart, self._sec0 + t)
-            else:
-                self.tare.update(external_torques(sample.tau_meas, terms, self._residual),
-                                 out=tau_ext)
+            self.running = True
+            estimator.update(t, terms, sample.tau_meas, tau_ext)
+            skip = estimator.last_skip
+            if skip is not None:
+                self._skipped(skip, t, log)
+                sample.tau_ext = tau_ext
+                sample.in_contact = self.detector.in_contact
+                return
+            restart = estimator.last_restart
+            if restart is not None:
+                self.restarts += 1
+                self.last_restart = (restart, self._sec0 + t)
+                if restart == 'stamp':
+                    window['stamp_restarts'] += 1
+                    window['cause'] = 'older_stamp'
             if not math.isfinite(float(tau_ext.sum())):
                 raise NonFiniteError('tau_ext (the external-torque estimate overflowed)')
             sample.tau_ext = tau_ext
@@ -191,8 +200,7 @@ class ExternalEstimate:
             # it (a DynamicsError as a rule) skips it for this sample; ~/torques is served
             sample.tau_ext = None
             self.failures += 1
-            if self.use_observer:
-                self.observer.reset('error')
+            estimator.restart('error')
             text = str(err) if isinstance(err, DynamicsError) else \
                 f'{type(err).__name__}: {err}'
             log.warning('external_estimate', f'external-torque estimate skipped for this '
@@ -202,6 +210,17 @@ class ExternalEstimate:
         self._t = t
         if self.detecting and self.detector.rising_edge:
             log.warning('contact', self.onset_text(tau_ext, t))
+
+    def _skipped(self, cause, t, log):
+        """Count a sample the estimator skipped by its stamp, and warn (throttled)."""
+        self.skipped[cause] += 1
+        window = self._window
+        window['skipped'] += 1
+        window['cause'] = cause
+        total = sum(self.skipped.values())
+        log.warning(f'stamps:{cause}', f'{self.name}: {total} samples skipped so far, the '
+                    f'last at stamp {self._sec0 + t:.9f} s: {SKIP_CAUSES[cause]}; the '
+                    'estimate needs one stream with increasing header stamps')
 
     def wrench(self, terms, tau_ext):
         """Return the WrenchEstimate of tau_ext (base axes) at the sample's J."""
@@ -228,19 +247,24 @@ class ExternalEstimate:
         """Return (warn, message, values) for /diagnostics; starts a new reporting window.
 
         warn is True when the last wrench estimate of the window was refused (the message
-        says why, naming the unobservable directions); a window without any wrench
-        estimate (nobody asks for one) reports none.
+        says why, naming the unobservable directions), or when more than
+        :data:`SKIP_WARN_SHARE` of the window's samples were skipped or restarted the
+        estimator by their stamps (the message names the likely cause). A window without
+        any wrench estimate (nobody asks for one) reports none.
         """
         d = self.detector
         values = {
-            'estimator': self.estimator,
-            'observer_gain': self.observer.gain,
+            'estimator': self.name,
             'samples_estimated': self.samples,
             'estimate_failures': self.failures,
-            'observer_restarts': self.restarts,
-            'observer_last_restart': '' if self.last_restart is None else
+            'restarts': self.restarts,
+            'last_restart': '' if self.last_restart is None else
             f'{self.last_restart[0]} at stamp {self.last_restart[1]:.3f}',
-            'inverse_dynamics_bias_norm': float(np.linalg.norm(self.tare.bias)),
+            'samples_skipped_same_stamp': self.skipped['same_stamp'],
+            'samples_skipped_older_stamp': self.skipped['older_stamp'],
+        }
+        values.update(self.estimator.status())
+        values.update({
             'contact_detection': 'on' if self.detecting else 'off',
             'in_contact': d.in_contact,
             'contact_count': d.onset_count,
@@ -249,21 +273,30 @@ class ExternalEstimate:
             (' (force)' if d.onset_force else ''),
             'last_release_stamp': self._stamp(d.last_release),
             'wrench_refusals': self.wrench_refusals,
-        }
+        })
         result = self.last_wrench if self._wrench_calls else None
         self._wrench_calls = 0
-        warn = result is not None and not result.ok
         if result is None:
             values['wrench_estimate'] = 'not asked for'
         elif result.ok:
             values['wrench_estimate'] = f'ok (condition {result.condition:.3g})'
         else:
             values['wrench_estimate'] = f'refused: {result.reason}'
+        window = self._window
+        broken = window['skipped'] + window['stamp_restarts']
+        stamps_warn = broken >= 2 and broken > SKIP_WARN_SHARE * window['samples']
         state = 'in contact' if d.in_contact else 'no contact'
-        message = f'{self.estimator}; {state if self.detecting else "contact detection off"}'
-        if warn:
-            message = f'~/estimated_wrench not published: {result.reason}'
-        return warn, message, values
+        message = f'{self.name}; {state if self.detecting else "contact detection off"}'
+        problems = []
+        if result is not None and not result.ok:
+            problems.append(f'~/estimated_wrench not published: {result.reason}')
+        if stamps_warn:
+            problems.append(f'{broken} of {window["samples"]} samples in this period skipped '
+                            f'or restarted the estimate: {SKIP_CAUSES[window["cause"]]}')
+        if problems:
+            message = '; '.join(problems)
+        self._window = {'samples': 0, 'skipped': 0, 'stamp_restarts': 0, 'cause': None}
+        return bool(problems), message, values
 
     def _stamp(self, t):
         return '' if t is None else f'{self._sec0 + t:.3f}'

@@ -201,7 +201,7 @@ def estimated_wrench(served):
     """Build ~/estimated_wrench: the wrench estimate, in the chosen frame."""
     msg = WrenchStamped()
     f, m = msg.wrench.force, msg.wrench.torque
-    model, estimate = served.model, served.estimate
+    model, estimate = served.model, served.external_torques
     ee = model.end_effector_frame
 
     def fill(terms, sample):

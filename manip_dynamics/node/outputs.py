@@ -49,7 +49,7 @@ class Sample:
             it was not computed (no efforts, nobody needs it, or it failed).
         in_contact: Whether the contact detector is in contact after this sample.
         estimate: The served model's
-            :class:`~manip_dynamics.node.external_estimate.ExternalEstimate`.
+            :class:`~manip_dynamics.node.external_estimate.ExternalTorques`.
     """
 
     __slots__ = ('header', 'tau_meas', 'tau_ext', 'in_contact', 'estimate', '_terms',

@@ -16,26 +16,24 @@
 
 :class:`ParameterManager` declares every parameter with its descriptor (description
 with the unit, read-only flag, floating-point range from ``bounds<>``, the allowed
-values as additional constraints), coerces YAML integers of double parameters to doubles
-(at start-up and at runtime), validates start-up values together once the model is known,
-and validates each runtime request as a whole. Each accepted change hands the node one
-new frozen, typed snapshot. The three parameter callbacks have one job each: pre-set
-coerces, on-set validates, post-set publishes the snapshot.
-
-:class:`AtomicParameterService` makes a set_parameters request all or nothing.
+values as additional constraints), reads YAML integers of double parameters as doubles at
+start-up, validates the start-up values together once the model is known, and validates
+each runtime request as a whole. Two parameter callbacks, one job each: on-set validates
+a request, post-set builds the new frozen, typed snapshot and hands it to the node.
+What rclpy offers no public API for is in :mod:`manip_dynamics.node.rclpy_adapter`.
 """
 
 from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.exceptions import ParameterNotDeclaredException
-from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
-from rclpy.parameter_service import ParameterService
 
 from manip_dynamics.core.errors import ConfigurationError
 from manip_dynamics.node import validators
 from manip_dynamics.node.parameter_docs import allowed_text
+from manip_dynamics.node.rclpy_adapter import parameter_overrides
+from manip_dynamics.node.rclpy_adapter import same_value
+from manip_dynamics.node.rclpy_adapter import set_read_only
 from manip_dynamics.node.schema import Schema
 
 #: rclpy's parameter type of each schema type.
@@ -91,7 +89,7 @@ class ParameterManager:
         self._declaring = True
         self._adopting = False
         self.snapshot = None
-        overrides = node._parameter_overrides  # rclpy's start-up values, before declaration
+        overrides = parameter_overrides(node)  # rclpy's start-up values, before declaration
         for name, param in list(overrides.items()):
             spec = self.schema.spec(name)
             if spec is not None and spec.is_array and param.type_ == Parameter.Type.NOT_SET:
@@ -113,7 +111,7 @@ class ParameterManager:
         Raises:
             ConfigurationError: the value has the wrong type.
         """
-        param = self._node._parameter_overrides.get(name)
+        param = parameter_overrides(self._node).get(name)
         if param is None:
             return None
         spec = self.schema.spec(name)
@@ -126,7 +124,7 @@ class ParameterManager:
 
     def overrides_matching(self, prefix):
         """Return {name: value} of the start-up values whose name starts with ``prefix``."""
-        return {name: self.override(name) for name in self._node._parameter_overrides
+        return {name: self.override(name) for name in parameter_overrides(self._node)
                 if name.startswith(prefix)}
 
     def check_start_up(self, model):
@@ -141,7 +139,7 @@ class ParameterManager:
         self._joints = tuple(model.joint_names) if model is not None else None
         self._model = model
         given = {}
-        for name in self._node._parameter_overrides:
+        for name in parameter_overrides(self._node):
             if self.schema.spec(name) is not None:
                 given[name] = self.override(name)
         candidate = {spec.name: self._default(spec, model) for spec in self.schema.specs
@@ -210,14 +208,11 @@ class ParameterManager:
                     reset.append(spec.name)
         params = [Parameter(name, PARAMETER_TYPES[self.schema.spec(name).type], value)
                   for name, value in updates.items()
-                  if not _same(value, self._values.get(name))]
+                  if not same_value(value, self._values.get(name))]
         if params:
-            node = self._node
-            descriptors = {p.name: node.describe_parameter(p.name) for p in params}
             self._adopting = True
             try:
-                # The only rclpy call that sets read-only parameters after declaration.
-                result = node._set_parameters_atomically_common(params, descriptors)
+                result = set_read_only(self._node, params)
             finally:
                 self._adopting = False
             if not result.successful:
@@ -277,95 +272,3 @@ class ParameterManager:
             return
         self.snapshot = self.schema.snapshot(self._values)
         self._on_change(self.snapshot, changed)
-
-
-def _has_value(node, name):
-    """Say whether the declared parameter ``name`` has a value (is not uninitialized)."""
-    try:
-        node.get_parameter(name)
-    except ParameterUninitializedException:
-        return False
-    return True
-
-
-def _same(a, b):
-    """Say whether two parameter values are equal (arrays compare element by element)."""
-    if isinstance(a, (list, tuple)) or hasattr(a, 'tolist'):
-        return b is not None and list(a) == list(b)
-    return a == b
-
-
-class AtomicParameterService(ParameterService):
-    """The standard parameter services, with set_parameters made all-or-nothing.
-
-    rclpy applies each parameter of a set_parameters request on its own, so a
-    request mixing a valid and an invalid value would half-apply. Here the
-    request is applied atomically: either every value is set, or none is and
-    every result carries the reason. A read-only parameter given with its current
-    value is not a change (``ros2 param load`` of a dump or of the node's own
-    config file sends every parameter), and a malformed value (an unknown
-    ParameterValue type) is refused with a reason instead of ending the node;
-    set_parameters_atomically follows the same rules.
-
-    list_parameters names only the parameters that have a value. The per-model
-    ones (``joints``, ``friction.*``, ...) have none until a model from the
-    robot_description topic arrives; rclpy's get_parameters answers nothing at
-    all for a request that names one of them, so ``ros2 param dump`` of a node
-    still waiting for its model would print an empty mapping (and a restart
-    from it would not wait for the topic).
-    """
-
-    def _set_parameters_callback(self, request, response):
-        result = self._apply(request.parameters)
-        response.results = [result for _ in request.parameters]
-        return response
-
-    def _set_parameters_atomically_callback(self, request, response):
-        response.result = self._apply(request.parameters)
-        return response
-
-    def _list_parameters_callback(self, request, response):
-        response = super()._list_parameters_callback(request, response)
-        node = self._get_node()
-        names = [name for name in response.result.names if _has_value(node, name)]
-        prefixes = []
-        for name in names:
-            prefix = name.rpartition('.')[0]
-            if prefix and prefix not in prefixes:
-                prefixes.append(prefix)
-        response.result.names = names
-        response.result.prefixes = prefixes
-        return response
-
-    def _apply(self, messages):
-        """Apply rcl_interfaces/Parameter messages all or nothing; return one result."""
-        node = self._get_node()
-        try:
-            params = [Parameter.from_parameter_msg(p) for p in messages]
-        except (ValueError, TypeError, AttributeError) as err:
-            return SetParametersResult(successful=False, reason='nothing in this request was '
-                                       f'applied: malformed parameter value ({err})')
-        changes = [p for p in params if not self._unchanged_read_only(node, p)]
-        result = SetParametersResult(successful=True)
-        if changes:
-            try:
-                result = node.set_parameters_atomically(changes)
-            except ParameterNotDeclaredException as err:
-                result = SetParametersResult(successful=False, reason=str(err))
-        if not result.successful:
-            result = SetParametersResult(
-                successful=False, reason=f'nothing in this request was applied: {result.reason}')
-        return result
-
-    @staticmethod
-    def _unchanged_read_only(node, param):
-        """Say whether ``param`` sets a read-only parameter to the value it has."""
-        if node.has_parameter(param.name):
-            if not _has_value(node, param.name):
-                return False
-            descriptor = node.describe_parameter(param.name)
-            current = node.get_parameter(param.name)
-            return descriptor.read_only and current.type_ == param.type_ and \
-                _same(current.value, param.value)
-        manager = getattr(node, 'parameters', None)
-        return manager is not None and manager.is_model_value(param.name, param.value)

@@ -14,7 +14,7 @@
 
 """The payload in dynamics_node: ~/payload, and its estimation from quasi-static poses.
 
-* :class:`EstimatorFeed` (one per served model, on the hot path): the core
+* :class:`PayloadFeed` (one per served model, on the hot path): the core
   :class:`~manip_dynamics.core.payload_estimation.PayloadEstimator` fed with every
   sample that carries efforts for every joint. Its residual is the inverse-dynamics
   residual tau_meas - tau, tau = B qdd + C qd + F_v qd + F_s sign(qd) + g (+ J^T h of a
@@ -24,7 +24,7 @@
   ~3.5 us at 1 kHz with the amortised call) and hands the estimator one
   average per period: at most 100 calls per second whatever the input rate, with the
   noise of every sample averaged in. It restarts when something the residual depends
-  on changes (see :meth:`EstimatorFeed.configure`).
+  on changes (see :meth:`PayloadFeed.configure`).
 * :class:`PayloadFeature` (the node's wiring): ``~/payload`` (the payload in use,
   latched), ``~/estimate_payload`` (std_srvs/Trigger) and ``~/estimated_payload``, and
   :meth:`PayloadFeature.reset`, the estimator's reset, registered with ``~/reset_estimator``
@@ -62,7 +62,7 @@ RESIDUAL_INPUTS = {
 }
 
 
-class EstimatorFeed:
+class PayloadFeed:
     """The payload estimator of one served model and its per-sample feed.
 
     Args:
@@ -224,7 +224,7 @@ class PayloadFeature:
         served = self._server.served
         if served is None:
             return None
-        forgotten = served.estimation.reset('on ~/reset_estimator')
+        forgotten = served.payload_feed.reset('on ~/reset_estimator')
         return f'restarted ({forgotten} samples with efforts forgotten)'
 
     def on_estimate(self, request, response):
@@ -244,7 +244,7 @@ class PayloadFeature:
         served = self._server.served
         if served is None:
             return False, 'no model loaded yet (waiting for the robot_description topic)'
-        feed = served.estimation
+        feed = served.payload_feed
         received, since, stamps = feed.received, feed.restarted, feed.stamps
         result = feed.estimate()
         feed.reset('after the last estimate')

@@ -98,7 +98,7 @@ class SampleServer:
             now = time.monotonic()
             h_e, fid = self.wrench.current(served, now, params.wrench_timeout)
             active = self.outputs.active(served, now)
-            estimate = served.estimate
+            estimate = served.external_torques
             has_efforts = len(msg.effort) == count
             # The estimate runs for a sample with efforts that an output reads it from,
             # or for contact detection, which runs whether anyone listens or not.

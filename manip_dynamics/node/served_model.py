@@ -17,7 +17,7 @@
 :class:`ServedModel` holds one loaded
 :class:`~manip_dynamics.core.model.DynamicsModel` with everything that depends on it:
 the joint-name indices of the inputs, the command order, the acceleration filter, the
-wrench frame ids, the external-torque estimate (observer, tare, contact detector), the
+wrench frame ids, the external-torque estimate (estimator, contact detector), the
 output messages and the terms bound to their buffers, and the runtime settings derived
 from the current parameter snapshot. A model swap (a new
 robot_description) builds a new ServedModel and replaces the old one between two samples.
@@ -33,12 +33,12 @@ from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.errors import UnknownJointError
 from manip_dynamics.node import outputs
 from manip_dynamics.node.config import apply_parameters
-from manip_dynamics.node.external_estimate import ExternalEstimate
+from manip_dynamics.node.external_estimate import ExternalTorques
 from manip_dynamics.node.joint_index import NameIndex
 from manip_dynamics.node.model_source import load_description
 from manip_dynamics.node.model_source import LOCKED_PREFIX
 from manip_dynamics.node.model_source import model_options as options_of
-from manip_dynamics.node.payload_feature import EstimatorFeed
+from manip_dynamics.node.payload_feature import PayloadFeed
 from manip_dynamics.node.torque_limits import TorqueLimits
 
 
@@ -68,12 +68,13 @@ class ServedModel:
         terms: DynamicsTerms whose arrays are the output messages' buffers.
         messages: {topic: (message, fill)} (see :mod:`manip_dynamics.node.outputs`).
         limits: The :class:`~manip_dynamics.node.torque_limits.TorqueLimits` of the URDF.
-        estimation: The payload estimator's
-            :class:`~manip_dynamics.node.payload_feature.EstimatorFeed`.
-        feeds: The per-sample consumers that are not topics (the estimation feed).
+        payload_feed: The payload estimator's
+            :class:`~manip_dynamics.node.payload_feature.PayloadFeed`.
+        feeds: The per-sample consumers that are not topics (the payload feed).
         params: The parameter snapshot in use; friction: its Friction.
-        estimate: The external-torque estimate, contact detector and wrench estimate of
-            this model (:class:`~manip_dynamics.node.external_estimate.ExternalEstimate`).
+        external_torques: The external-torque estimate, contact detector and wrench
+            estimate of this model
+            (:class:`~manip_dynamics.node.external_estimate.ExternalTorques`).
 
     Raises:
         ConfigurationError: a command joint is not one of the model's joints.
@@ -98,10 +99,10 @@ class ServedModel:
         self.params = None
         self.friction = None
         self.terms = None
-        self.estimate = ExternalEstimate(model)
+        self.external_torques = ExternalTorques(model)
         self.limits = TorqueLimits(model, self.command_index)
-        self.estimation = EstimatorFeed(model)
-        self.feeds = (self.estimation,)
+        self.payload_feed = PayloadFeed(model)
+        self.feeds = (self.payload_feed,)
         self.messages = outputs.allocate(self)
 
     def parameter_values(self):
@@ -130,8 +131,8 @@ class ServedModel:
             self.differentiator.set_cutoff(cutoff)
             if params.acceleration_source != self.params.acceleration_source:
                 self.differentiator.reset()
-        self.estimate.configure(params)
-        self.estimation.configure(params, self.params)
+        self.external_torques.configure(params)
+        self.payload_feed.configure(params, self.params)
         self.params = params
 
 

@@ -97,9 +97,9 @@ def test_sign_stamps_restarts_and_gain_follow_the_closed_form(context):  # noqa:
             t = round((t + dt) * 1e9) / 1e9         # the stamp's own value (whole ns)
             e = estimate(node, hold(names, Q, tau, t))
             assert_allclose(e, step(t, t0, gain, ext), 1e-9, f'step response at {t - t0:.4f}')
-        # A repeated stamp restarts: 0 there, then the step again from that sample.
-        assert not estimate(node, hold(names, Q, tau, t)).any()
-        t0 = t
+        # A repeated or an older stamp is skipped: the estimate stays, no restart.
+        assert_allclose(estimate(node, hold(names, Q, tau, t)), e, 0.0, 'a repeated stamp')
+        assert_allclose(estimate(node, hold(names, Q, tau, t - 0.05)), e, 0.0, 'an older one')
         for _ in range(5):
             t += 0.002
             e = estimate(node, hold(names, Q, tau, t))
@@ -133,8 +133,10 @@ def test_sign_stamps_restarts_and_gain_follow_the_closed_form(context):  # noqa:
         assert_allclose(estimate(node, hold(names, Q, tau, t)), step(t, t0, gain, ext), 1e-9,
                         'after reset')
         _, _, values = diagnostics(node)['external torques']
-        assert values['observer_last_restart'].startswith('reset'), values
-        assert values['observer_restarts'] == '4'  # first, stamp, gap, reset
+        assert values['last_restart'].startswith('reset'), values
+        assert values['restarts'] == '3'  # first, gap, reset
+        assert values['samples_skipped_same_stamp'] == '1', values
+        assert values['samples_skipped_older_stamp'] == '1', values
     finally:
         node.close()
 
@@ -224,9 +226,9 @@ def test_detection_runs_with_nobody_subscribed_and_a_force_threshold(context):  
         assert node.node.set_parameters_atomically([
             Parameter('contact.torque_thresholds', value=[0.0] * 7),
             Parameter('contact.force_threshold', value=0.0)]).successful
-        estimated = node.node.server.served.estimate.samples
+        estimated = node.node.server.served.external_torques.samples
         node.sample(hold(names, Q, tau, 8.0), refresh=True)
-        assert node.node.server.served.estimate.samples == estimated, 'detection off: idle'
+        assert node.node.server.served.external_torques.samples == estimated, 'detection off: idle'
         assert diagnostics(node)['external torques'][2]['contact_detection'] == 'off'
     finally:
         node.close()
@@ -365,12 +367,62 @@ def test_model_swap_restarts_the_observer(context):  # noqa: F811
         node.outputs.publishers[EST].get_subscription_count = lambda: 1
         for k in range(3):
             node._on_joint_state(hold(names, Q, tau, 3.0 + 0.01 * k))
-        assert first.estimate.tau_ext.any()
+        assert first.external_torques.tau_ext.any()
         swap(node, urdf)
         second = node.server.served
-        assert second is not first and second.estimate is not first.estimate
+        assert second is not first and second.external_torques is not first.external_torques
         node._on_joint_state(hold(names, Q, tau, 3.03))
-        assert not second.estimate.tau_ext.any()
-        assert second.estimate.last_restart[0] == 'model'
+        assert not second.external_torques.tau_ext.any()
+        assert second.external_torques.last_restart[0] == 'model'
     finally:
         node.destroy_node()
+
+
+def held_push(node, push=5.0):
+    """Return tau_meas of the arm held at Q with ``push`` N·m of external torque on joint 2."""
+    external = np.zeros(node.model.n)
+    external[1] = push
+    return node.model.gravity_torques(Q) + external, external
+
+
+@pytest.mark.parametrize('stream', ['all_stamps_zero', 'each_state_twice', 'two_clocks'])
+def test_stamps_that_do_not_advance_are_skipped_and_named(context, stream):
+    """A stream whose stamps repeat or go back: no restart at each such sample, a warning
+    and a WARN on /diagnostics that name the likely cause, and no contact chatter."""
+    node = harness(context, contact__torque_thresholds=[3.0] * 7)
+    warnings = Warnings(node)
+    try:
+        names = node.model.joint_names
+        tau, external = held_push(node)
+        onsets, estimates = 0, []
+        for k in range(600):
+            t = 100.0 + 0.001 * k
+            if stream == 'all_stamps_zero':
+                stamps = [0.0]
+            elif stream == 'each_state_twice':
+                stamps = [t, t]
+            else:  # a second publisher whose clock is 50 ms behind, interleaved
+                stamps = [t, t - 0.05]
+            for s in stamps:
+                out = node.sample(hold(names, Q, tau, s), refresh=k == 0)
+                estimates.append(np.array(out[EST].effort))
+                onsets = node.node.server.served.external_torques.detector.onset_count
+        level, message, values = diagnostics(node)['external torques']
+    finally:
+        node.close()
+    assert level == DiagnosticStatus.WARN, message
+    text = ' '.join(warnings.lines)
+    if stream == 'two_clocks':
+        assert 'two publishers' in message and 'two publishers' in text, (message, text)
+        assert int(values['samples_skipped_older_stamp']) == 600
+    else:
+        assert 'does not stamp' in message and 'every stamp 0' in text, (message, text)
+        assert int(values['samples_skipped_same_stamp']) >= 599
+    assert values['restarts'] == '1', 'only the first sample starts the observer'
+    if stream == 'all_stamps_zero':
+        assert not np.any(estimates), 'no time passes between unstamped samples'
+        assert onsets == 0
+    else:
+        # One stream of increasing stamps integrates: the push is seen, one onset.
+        assert_allclose(estimates[-1], step(0.599, 0.0, 50.0, external), 1e-9, 'the push')
+        assert onsets == 1, f'{onsets} contact onsets: chatter'

@@ -401,7 +401,7 @@ def test_estimates_line_count_does_not_grow_with_joints(context, estimator):
             published = [topic for topic, _ in harness.published]
             assert published[-1] == '~/torques' and set(ESTIMATE_TOPICS) <= set(published)
             assert published.index('~/contact') < published.index('~/torques')
-            assert harness.node.server.served.estimate.samples == 4
+            assert harness.node.server.served.external_torques.samples == 4
         finally:
             harness.close()
     assert counts['panda'][0] == counts['panda'][1], counts

@@ -74,7 +74,7 @@ def test_line_count_with_the_payload_features(context):  # noqa: F811
             counts[robot] = [count_lines(lambda m=m: harness.sample(m, refresh=True))
                              for m in msgs[3:]]
             assert CAPACITY in harness.published[-2][0], 'capacity published'
-            assert harness.node.server.served.estimation.received == 5
+            assert harness.node.server.served.payload_feed.received == 5
         finally:
             harness.close()
     assert counts['panda'] == counts['baxter'], (
@@ -108,7 +108,7 @@ def test_estimator_gets_10_ms_averages_of_full_effort_samples(context):  # noqa:
     NaN efforts are left out; samples without velocity make a block's qd None."""
     harness = Harness(context, subscribed=False)
     try:
-        feed = harness.node.server.served.estimation
+        feed = harness.node.server.served.payload_feed
         rng = np.random.default_rng(9)
         calls = []
         with mock.patch.object(feed.estimator, 'add',
