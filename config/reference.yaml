@@ -54,6 +54,10 @@
     # (low-pass filtered d(qd)/dt). string, runtime; allowed: one of zero, topic,
     # differentiate.
     acceleration_source: zero
+    # With acceleration_source topic, a reference acceleration received longer ago than this
+    # is no longer applied (qdd = 0, with a warning); 0 = it never expires [s]. double,
+    # runtime; allowed: [0.0, 3600.0].
+    reference_timeout: 0.1
     # Low-pass cutoff of the differentiated acceleration [Hz]. double, runtime; allowed:
     # [0.001, 100000.0].
     acceleration_filter_cutoff: 50.0

@@ -31,6 +31,7 @@ from diagnostic_msgs.msg import KeyValue
 import numpy as np
 
 from manip_dynamics.core.checks import model_checks
+from manip_dynamics.node.health import CAVEATS
 
 THROTTLE_S = 2.0
 #: Largest relative |N + N^T| of N = Bdot - 2C (finite-difference Bdot) deemed skew.
@@ -188,7 +189,12 @@ def report(name, now, stats, served, last_state, stale, wrench, reference):
         inputs.message = f'stale: no joint_states for {age:.2f} s'
     else:
         inputs.level, inputs.message = DiagnosticStatus.OK, 'serving'
+        caveats = [f'{figures[f"samples_{kind}_in_period"]} samples this period: {text}'
+                   for kind, text in CAVEATS.items() if figures[f'samples_{kind}_in_period']]
+        if caveats:
+            inputs.level, inputs.message = DiagnosticStatus.WARN, '; '.join(caveats)
     figures['wrench_age_s'] = None if wrench.received_at is None else now - wrench.received_at
+    figures['reference_age_s'] = reference.age(now)
     for latch in (wrench, reference):
         figures[f'rejected_{latch.topic}'] = latch.rejected
     inputs.values = [KeyValue(key=k, value=_text(v)) for k, v in figures.items()]

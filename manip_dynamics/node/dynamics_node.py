@@ -130,6 +130,8 @@ class DynamicsNode(Node):
                           clock=steady)
         self.create_timer(GRAPH_PERIOD_S, self._guarded('graph', self._check_graph),
                           clock=steady)
+        #: The last robot_description text submitted (or served from the start).
+        self._description = None if served is None else served.model.urdf
         if served is None:
             self._serve(interface.BY_NAME['robot_description'])
             self.get_logger().info('waiting for the robot_description topic')
@@ -239,7 +241,8 @@ class DynamicsNode(Node):
     def _on_reference(self, msg):
         served = self.server.served
         if served is not None:
-            self._receive(self.reference, lambda: self.reference.receive(msg, served))
+            now = time.monotonic()
+            self._receive(self.reference, lambda: self.reference.receive(msg, served, now))
 
     def _receive(self, latch, receive):
         try:
@@ -249,6 +252,12 @@ class DynamicsNode(Node):
                              f'{latch.topic} messages rejected so far)')
 
     def _on_description(self, msg):
+        # robot_state_publisher republishes its description (on a parameter change, a
+        # restart): the same text again changes nothing, the estimators keep their state.
+        if msg.data == self._description:
+            self.get_logger().debug('robot_description: the same as the last one; kept')
+            return
+        self._description = msg.data
         parameters = self.parameters
         self.loader.submit(msg.data, served_model.model_options(parameters),
                            parameters.override('command_joints'))

@@ -152,6 +152,14 @@ dynamics_node:
       differentiate (low-pass filtered d(qd)/dt)'
     validation:
       one_of<>: [[zero, topic, differentiate]]
+  reference_timeout:
+    type: double
+    default_value: 0.1
+    unit: s
+    description: With acceleration_source topic, a reference acceleration received longer
+      ago than this is no longer applied (qdd = 0, with a warning); 0 = it never expires
+    validation:
+      bounds<>: [0.0, 3600.0]
   acceleration_filter_cutoff:
     type: double
     default_value: 50.0

@@ -241,7 +241,7 @@ class ExternalTorques:
             force = float(np.linalg.norm(self.last_wrench.wrench[:3]))
             parts.append(f'estimated force {force:.3g} N (threshold {d.force_threshold:g})')
         return (f'contact #{d.onset_count} at stamp {self._sec0 + t:.3f} s '
-                f'({self.estimator}): over threshold: {", ".join(parts)}')
+                f'({self.name}): over threshold: {", ".join(parts)}')
 
     def status(self):
         """Return (warn, message, values) for /diagnostics; starts a new reporting window.

@@ -44,6 +44,13 @@ def classify(err):
     return reason if reason in REJECT_REASONS else 'other'
 
 
+#: What an accepted sample may be served without, and why: the caveats counted.
+CAVEATS = {
+    'partial_effort': 'effort with fewer or more entries than name: no estimate from it',
+    'without_reference': 'acceleration_source topic without a fresh reference: qdd = 0',
+}
+
+
 class SampleStats:
     """Counts and compute time of samples, totals plus a window reset at each report."""
 
@@ -52,6 +59,9 @@ class SampleStats:
         self.rejected = dict.fromkeys(REJECT_REASONS, 0)
         self.ignored = 0
         self.skipped = {}
+        #: Accepted samples served with a caveat, by kind (see :data:`CAVEATS`).
+        self.caveats = dict.fromkeys(CAVEATS, 0)
+        self._window_caveats = dict.fromkeys(CAVEATS, 0)
         self.last_sample = None
         self._window_start = now
         self._window_count = 0
@@ -76,6 +86,15 @@ class SampleStats:
         """Record a rejected sample."""
         self.rejected[reason] += 1
 
+    def caveat(self, kind):
+        """Record an accepted sample served with a caveat of ``kind`` (see :data:`CAVEATS`)."""
+        self.caveats[kind] += 1
+        self._window_caveats[kind] += 1
+
+    def window_caveats(self):
+        """Return {kind: count} of the caveats of the current window."""
+        return dict(self._window_caveats)
+
     def skip(self, topic):
         """Record an optional output that could not be built for an accepted sample."""
         self.skipped[topic] = self.skipped.get(topic, 0) + 1
@@ -97,6 +116,10 @@ class SampleStats:
             figures[f'rejected.{reason}'] = value
         for topic, value in self.skipped.items():
             figures[f'skipped.{topic[2:]}'] = value
+        for kind, value in self.caveats.items():
+            figures[f'samples_{kind}'] = value
+            figures[f'samples_{kind}_in_period'] = self._window_caveats[kind]
+            self._window_caveats[kind] = 0
         self._window_start = now
         self._window_count = 0
         self._compute_sum = 0.0

@@ -19,7 +19,8 @@ for the samples that follow; an invalid message is rejected (counted, with a rea
 node logs) and the previous value stays. A latched value belongs to the model it was
 resolved for (frame ids, joint order): after a model swap it is not used again. A wrench
 that has expired (older than ``wrench_timeout``) is dropped for good: raising the timeout
-later does not bring it back.
+later does not bring it back. A reference acceleration older than ``reference_timeout`` is
+not applied (the hot path then takes qdd = 0 and says so).
 """
 
 import numpy as np
@@ -107,16 +108,18 @@ class ReferenceLatch:
 
     Attributes:
         rejected: Messages rejected so far.
+        received_at: Monotonic time the latched reference arrived [s], or None.
     """
 
     topic = 'reference_acceleration'
 
     def __init__(self):
         self.rejected = 0
+        self.received_at = None
         self._qdd = None
         self._served = None
 
-    def receive(self, msg, served):
+    def receive(self, msg, served, now):
         """Latch a JointTrajectory's first point's accelerations; raise Rejection if invalid."""
         try:
             if not msg.points:
@@ -134,7 +137,22 @@ class ReferenceLatch:
             raise Rejection('reference', str(err)) from err
         self._qdd = qdd
         self._served = served
+        self.received_at = now
 
-    def current(self, served):
-        """Return the latched qdd for a sample of ``served``, or None."""
-        return self._qdd if self._served is served else None
+    def current(self, served, now, timeout):
+        """Return the latched qdd for a sample of ``served`` now, or None if there is none.
+
+        Args:
+            served: The served model of the sample.
+            now: Monotonic time [s].
+            timeout: ``reference_timeout`` [s]; 0 means a reference never expires.
+        """
+        if self._qdd is None or self._served is not served:
+            return None
+        if timeout == 0.0 or now - self.received_at <= timeout:
+            return self._qdd
+        return None
+
+    def age(self, now):
+        """Return how long ago the latched reference arrived [s], or None if never."""
+        return None if self.received_at is None else now - self.received_at

@@ -58,7 +58,7 @@ def describe_rcl(err):
     first = text.split('\n', 1)[0]
     if len(first) > 240:
         first = first[:240] + '...'
-    if 'params file' in text:
+    if 'params file' in text and 'same type' in text:
         return f'{first} (array entries must all be doubles, write 0.0 not 0)'
     if 'parameter override rule' in text:
         return (f'{first} (a -p value must be one YAML value; give robot_description in a '

@@ -93,13 +93,15 @@ class SampleServer:
                 raise SampleError(f'velocity has {len(velocity)} entries for {count} names')
             else:
                 qd = np.frombuffer(velocity)[idx]
-            source = params.acceleration_source
-            qdd = None if source == 'zero' else self._acceleration(msg, qd, served, source)
             now = time.monotonic()
+            source = params.acceleration_source
+            qdd = None if source == 'zero' else \
+                self._acceleration(msg, qd, served, source, now)
             h_e, fid = self.wrench.current(served, now, params.wrench_timeout)
             active = self.outputs.active(served, now)
             estimate = served.external_torques
-            has_efforts = len(msg.effort) == count
+            efforts = len(msg.effort)
+            has_efforts = efforts == count
             # The estimate runs for a sample with efforts that an output reads it from,
             # or for contact detection, which runs whether anyone listens or not.
             estimating = has_efforts and (active.wants_estimate or estimate.detecting)
@@ -123,6 +125,10 @@ class SampleServer:
                              f'({stats.rejected_total} so far): {err} '
                              f'({stats.rejected[reason]} rejected as {reason})')
             return False
+        if efforts and not has_efforts:
+            self._partial_efforts(efforts, count)
+        if source == 'topic' and qdd is None:
+            self._without_reference(now, params.reference_timeout)
         over = served.limits.check(terms.tau)
         if over >= 0:
             self.log.warning('effort_limit', served.limits.over_text(over, terms.tau))
@@ -167,12 +173,32 @@ class SampleServer:
         self.last_state = (q, qd)
         return True
 
-    def _acceleration(self, msg, qd, served, source):
+    def _acceleration(self, msg, qd, served, source, now):
         if source == 'topic':
-            return self.reference.current(served)
+            return self.reference.current(served, now, served.params.reference_timeout)
         stamp = msg.header.stamp
         t = stamp.sec + 1e-9 * stamp.nanosec
         return served.differentiator.update(t, np.zeros(served.model.n) if qd is None else qd)
+
+    def _partial_efforts(self, efforts, count):
+        """Count and warn about a sample whose effort does not cover its names."""
+        stats = self.stats
+        stats.caveat('partial_effort')
+        self.log.warning('partial_effort', f'joint_states effort has {efforts} entries for '
+                         f'{count} names: read as no efforts, so no external-torque, contact '
+                         f'or payload estimate from it ({stats.caveats["partial_effort"]} '
+                         'such samples so far); publish one effort per name, or none')
+
+    def _without_reference(self, now, timeout):
+        """Count and warn about a topic-sourced sample served without a fresh reference."""
+        stats = self.stats
+        stats.caveat('without_reference')
+        age = self.reference.age(now)
+        why = ('no ~/reference_acceleration received yet' if age is None else
+               f'the last ~/reference_acceleration arrived {age:.3g} s ago (reference_timeout '
+               f'{timeout:g} s)')
+        self.log.warning('without_reference', f'acceleration_source is topic but {why}: '
+                         f'qdd = 0 ({stats.caveats["without_reference"]} samples so far)')
 
     def _efforts(self, effort, idx, count):
         """Return the sample's measured efforts in joint order, or None if it has none."""

@@ -21,12 +21,15 @@ nothing, which the node says at start-up, naming the file's keys and its own nam
 """
 
 import os
+import subprocess
 import time
 
 import pytest
 
 from manip_dynamics.node import params_files
 from manip_dynamics.node.config import load_config
+from manip_dynamics.node.runtime import describe_rcl
+from ros_harness import node_command
 from ros_harness import NodeProcess
 from ros_harness import REPO
 from ros_harness import Session
@@ -82,3 +85,32 @@ def test_a_params_file_for_another_name_is_warned_about(tmp_path):
 def test_key_matching_follows_rcl(key, fqn, matches):
     """Node-name keys: exact names, * for one namespace token, ** for any number."""
     assert params_files.key_matches(key, fqn) is matches
+
+
+def test_a_section_without_ros_parameters_is_one_line_without_a_wrong_hint(tmp_path):
+    """A params file whose section lacks ros__parameters: one configuration-error line that
+    names the section and what to write, no hint about doubles (which does not apply)."""
+    path = tmp_path / 'flat.yaml'
+    path.write_text('/**:\n  use_sim_time: false\n/**/dynamics_node:\n  ros__parameters:\n'
+                    '    robot_model: ur5\n')
+    done = subprocess.run(node_command() + ['--ros-args', '--params-file', str(path)],
+                          capture_output=True, text=True, timeout=60)
+    output = done.stdout + done.stderr
+    assert done.returncode == 1, output
+    lines = [line for line in output.splitlines() if line.strip()]
+    assert len(lines) == 1, output
+    assert "section '/**' has no ros__parameters: mapping ('use_sim_time' is directly under " \
+        'it)' in lines[0], output
+    assert 'doubles' not in output
+
+
+def test_rcl_errors_get_the_doubles_hint_only_for_mixed_arrays():
+    """describe_rcl: the 'write 0.0 not 0' hint for rcl's mixed-sequence error only."""
+    mixed = ("failed to initialize rcl: Couldn't parse params file: '--params-file x.yaml'. "
+             "Error: Sequence should be of same type. Value type 'double' do not belong at "
+             'line_num 4')
+    assert describe_rcl(RuntimeError(mixed)).endswith('(array entries must all be doubles, '
+                                                      'write 0.0 not 0)')
+    other = ("failed to initialize rcl: Couldn't parse params file: '--params-file x.yaml'. "
+             'Error: Cannot have a value before ros__parameters at line 2')
+    assert 'doubles' not in describe_rcl(RuntimeError(other))

@@ -40,6 +40,8 @@ from test_external_estimate import diagnostics
 from test_external_estimate import ESTIMATES
 from test_external_estimate import harness
 from test_external_estimate import Warnings
+from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectoryPoint
 
 from checks import assert_allclose
 from manip_dynamics import DynamicsModel
@@ -194,6 +196,7 @@ def test_contact_hysteresis_sample_by_sample(context):  # noqa: F811
         assert flags == expected
         onsets = [line for line in warnings.lines if line.startswith('contact #')]
         assert onsets and 'panda_joint2 +2.5 N·m (threshold 2)' in onsets[0], warnings.lines
+        assert '(inverse_dynamics): over threshold' in onsets[0], 'the estimator by name'
         level, message, values = diagnostics(node)['external torques']
         assert values['contact_count'] == '2' and values['in_contact'] == 'False'
         assert float(values['last_onset_stamp']) == pytest.approx(50.008)
@@ -368,7 +371,7 @@ def test_model_swap_restarts_the_observer(context):  # noqa: F811
         for k in range(3):
             node._on_joint_state(hold(names, Q, tau, 3.0 + 0.01 * k))
         assert first.external_torques.tau_ext.any()
-        swap(node, urdf)
+        swap(node, urdf.replace('<robot name="panda"', '<robot name="panda2"', 1))
         second = node.server.served
         assert second is not first and second.external_torques is not first.external_torques
         node._on_joint_state(hold(names, Q, tau, 3.03))
@@ -426,3 +429,92 @@ def test_stamps_that_do_not_advance_are_skipped_and_named(context, stream):
         # One stream of increasing stamps integrates: the push is seen, one onset.
         assert_allclose(estimates[-1], step(0.599, 0.0, 50.0, external), 1e-9, 'the push')
         assert onsets == 1, f'{onsets} contact onsets: chatter'
+
+
+def test_an_identical_robot_description_changes_nothing(context):  # noqa: F811
+    """Republished as it was (robot_state_publisher does), the description keeps the model
+    and everything sized for it: the inverse-dynamics tare, the payload feed's samples."""
+    node = DynamicsNode(context=context, namespace='/same_description', parameter_overrides=[
+        Parameter('use_robot_description_topic', value=True),
+        Parameter('external_torque_estimator', value='inverse_dynamics')])
+    try:
+        published = []
+        for topic, publisher in node.outputs.publishers.items():
+            publisher.publish = lambda msg, t=topic: published.append((t, msg))
+        node.outputs.publishers[EST].get_subscription_count = lambda: 1
+        urdf = urdf_from_file(urdf_path_from_robot_name('panda'))
+        names = [f'panda_joint{i}' for i in range(1, 8)]
+        core = DynamicsModel.from_robot_name('panda')
+        tau = core.gravity_torques(Q) + core.jacobian(Q).T @ H
+        swap(node, urdf)
+        served = node.server.served
+        node._on_joint_state(hold(names, Q, tau, 3.0))
+        node.resets.reset()  # the tare: the next residual becomes the bias
+        for k in range(1, 4):
+            node._on_joint_state(hold(names, Q, tau, 3.0 + 0.01 * k))
+        fed = served.payload_feed.received
+        swap(node, urdf)  # the same text again
+        assert node.server.served is served, 'an identical description rebuilt the model'
+        published.clear()
+        node._on_joint_state(hold(names, Q, tau, 3.1))
+        estimate = [m for t, m in published if t == EST][-1]
+        assert_allclose(np.array(estimate.effort), np.zeros(7), 1e-9, 'the tare is kept')
+        assert served.payload_feed.received == fed + 1, 'the payload samples are kept'
+        # A different description is still taken.
+        swap(node, urdf.replace('<robot name="panda"', '<robot name="panda2"', 1))
+        assert node.server.served is not served
+    finally:
+        node.destroy_node()
+
+
+def test_a_stale_reference_acceleration_expires(context):  # noqa: F811
+    """acceleration_source topic: a reference older than reference_timeout is no longer
+    applied (qdd = 0, a throttled warning, WARN on /diagnostics); 0 never expires."""
+    node = harness(context, subscribed=('~/effort_command',), acceleration_source='topic',
+                   reference_timeout=10.0, external_torque_estimator='inverse_dynamics')
+    warnings = Warnings(node)
+    try:
+        names = node.model.joint_names
+        qdd = np.zeros(7)
+        qdd[1] = 5.0
+        node.node._on_reference(JointTrajectory(joint_names=list(names), points=[
+            JointTrajectoryPoint(accelerations=list(qdd))]))
+
+        def tau_minus_g(t):
+            out = node.sample(hold(names, Q, None, t), refresh=True)
+            return np.array(out['~/torques'].effort) - node.model.gravity_torques(Q)
+        B = node.model.inertia(Q)
+        assert_allclose(tau_minus_g(1.0), B @ qdd, 1e-9, 'a fresh reference is applied')
+        assert node.node.set_parameters([Parameter('reference_timeout', value=0.05)])[0] \
+            .successful
+        time.sleep(0.1)  # real time: the reference is older than the timeout now
+        assert_allclose(tau_minus_g(1.001), np.zeros(7), 1e-9, 'an expired reference')
+        assert any('acceleration_source is topic but the last ~/reference_acceleration '
+                   'arrived' in line and 'qdd = 0' in line for line in warnings.lines)
+        level, message, values = diagnostics(node)['joint_states']
+        assert level == DiagnosticStatus.WARN and 'qdd = 0' in message, message
+        assert values['samples_without_reference'] == '1', values
+        assert node.node.set_parameters([Parameter('reference_timeout', value=0.0)])[0] \
+            .successful
+        assert_allclose(tau_minus_g(1.002), B @ qdd, 1e-9, 'timeout 0: it never expires')
+    finally:
+        node.close()
+
+
+def test_partial_efforts_are_warned_about_and_counted(context):  # noqa: F811
+    """9 names, 9 positions, 7 efforts: no estimate, a throttled warning, /diagnostics WARN."""
+    node = harness(context, contact__torque_thresholds=[3.0] * 7)
+    warnings = Warnings(node)
+    try:
+        names = list(node.model.joint_names) + ['panda_finger_joint1', 'panda_finger_joint2']
+        tau, _ = held(node)
+        msg = hold(names, list(Q) + [0.0, 0.0], None, 2.0)
+        msg.effort = [float(x) for x in tau]
+        out = node.sample(msg, refresh=True)
+        assert '~/torques' in out and EST not in out
+        assert any('effort has 7 entries for 9 names' in line for line in warnings.lines)
+        level, message, values = diagnostics(node)['joint_states']
+        assert level == DiagnosticStatus.WARN and 'effort' in message, message
+        assert values['samples_partial_effort'] == '1'
+    finally:
+        node.close()

@@ -262,9 +262,31 @@ def dump(session):
     return dict(zip(names, values)), {session.ns: {'ros__parameters': tree}}
 
 
+def away_from_default(spec):
+    """Return a valid value of a scalar runtime parameter other than its default."""
+    if spec.type == 'bool':
+        return not spec.default
+    if spec.type == 'string':
+        return next(c for c in spec.validator('one_of<>')[0] if c != spec.default)
+    assert spec.type == 'double', f'{spec.name}: give it a value in RUNTIME_VALUES'
+    bounds = spec.validator('bounds<>')
+    upper = bounds[1] if bounds else 2.0 * spec.default + 1.0
+    return float(spec.default + 0.5 * (min(upper, spec.default + 2.0) - spec.default))
+
+
+def runtime_values():
+    """RUNTIME_VALUES, and a value away from its default for every other runtime one."""
+    schema = Schema()
+    values = dict(RUNTIME_VALUES)
+    for name in schema.runtime_names:
+        if name not in values:
+            values[name] = away_from_default(schema.spec(name))
+    return values
+
+
 def test_param_dump_round_trip_restores_every_parameter():
     """Dump a node carrying a payload, restart from the dump: every value is the same."""
-    assert set(RUNTIME_VALUES) == set(Schema().runtime_names), 'set every runtime parameter'
+    RUNTIME_VALUES = runtime_values()  # noqa: N806 - the module's, completed
     first = start('dump', {'robot_model': 'panda', 'armature': [0.1] * 7,
                            'command_joints': PANDA[::-1], 'diagnostics_period': 0.5,
                            'locked_joint_positions.panda_finger_joint1': 0.02,
