@@ -323,9 +323,10 @@ def test_launcher_on_a_terminal_then_ctrl_c():
     process = PtyProcess(argv + ['--robot', 'panda', '--namespace', ns, '--refresh', '5'],
                          columns=150, rows=40, controlling=True)
     try:
+        # A table row starts a line; the node's 'serving' log line names the joints too.
         process.wait_for(lambda out: out.count(screen.CLEAR) >= 4 and
-                         'panda_joint7' in out.rsplit(screen.CLEAR, 1)[-1], 60.0,
-                         'four frames of the live view')
+                         '\npanda_joint7 ' in out.rsplit(screen.CLEAR, 1)[-1], 60.0,
+                         'four frames of the live view, the last with a table')
         process.ctrl_c()
         code = process.finish()
     finally:

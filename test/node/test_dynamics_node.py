@@ -59,7 +59,8 @@ def panda():
     """A Panda node with friction, the topic acceleration source and a long wrench timeout."""
     session = Session({'robot_model': 'panda', 'friction': {'viscous': VISCOUS,
                                                             'coulomb': COULOMB},
-                       'acceleration_source': 'topic', 'wrench_timeout': 30.0})
+                       'acceleration_source': 'topic', 'reference_timeout': 0.0,
+                       'wrench_timeout': 30.0})
     yield session
     assert session.close() == 0
 

@@ -52,7 +52,8 @@ EXTRAS = (('jacobian', Float64MultiArray), ('task_space_inertia', Float64MultiAr
 def start(namespace, **parameters):
     """Start a Panda node subscribed to the extra outputs as well."""
     values = {'robot_model': 'panda', 'friction': {'viscous': VISCOUS, 'coulomb': COULOMB},
-              'acceleration_source': 'topic', 'wrench_timeout': 60.0}
+              'acceleration_source': 'topic', 'reference_timeout': 0.0,
+              'wrench_timeout': 60.0}
     values.update(parameters)
     session = Session(values, namespace=namespace)
     for name, msg_type in EXTRAS + (('estimated_wrench', WrenchStamped),):

@@ -131,7 +131,8 @@ def wait_drained(session, timeout=20.0):
 def test_fuzz_then_serve():
     """10,000+ malformed messages: alive, no NaN out, the next valid sample served right."""
     session = Session({'robot_model': 'panda', 'acceleration_source': 'topic',
-                       'diagnostics_period': 0.2}, namespace='fuzz')
+                       'reference_timeout': 0.0, 'diagnostics_period': 0.2},
+                      namespace='fuzz')
     session.probe.subscribe('/diagnostics', DiagnosticArray)
     session.probe.wait_matched(session.node)
     try:

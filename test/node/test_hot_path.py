@@ -197,7 +197,8 @@ def _check_identical(out, terms, stamp, command=None):
 
 def test_results_identical_to_core(context):
     """Shuffled, extra-joint, wrench and reference-acceleration samples equal compute()."""
-    harness = Harness(context, acceleration_source='topic', wrench_timeout=0.0)
+    harness = Harness(context, acceleration_source='topic', reference_timeout=0.0,
+                      wrench_timeout=0.0)
     try:
         core, friction = harness.model, harness.friction
         rng = np.random.default_rng(2)
@@ -303,8 +304,10 @@ def test_only_torques_subscribed_computes_tau_alone_with_the_same_numbers(contex
     """Nobody listens but to ~/torques: the plan is tau alone (one RNEA pass), and tau,
     with friction, a wrench and a reference acceleration, agrees with all outputs
     subscribed to 1e-12."""
-    alone = Harness(context, subscribed=False, acceleration_source='topic', wrench_timeout=0.0)
-    every = Harness(context, subscribed=True, acceleration_source='topic', wrench_timeout=0.0)
+    alone = Harness(context, subscribed=False, acceleration_source='topic',
+                    reference_timeout=0.0, wrench_timeout=0.0)
+    every = Harness(context, subscribed=True, acceleration_source='topic',
+                    reference_timeout=0.0, wrench_timeout=0.0)
     try:
         rng = np.random.default_rng(5)
         h = WrenchStamped()

@@ -344,7 +344,8 @@ def test_5_10_a_model_swap_owns_everything_sized_for_the_model():
     """Topic mode: parameters get the model's values; a new robot drops the old state."""
     panda = urdf_from_file(urdf_path_from_robot_name('panda'))
     session = Session({'use_robot_description_topic': True, 'wrench_timeout': 0.0,
-                       'acceleration_source': 'topic', 'diagnostics_period': 0.2,
+                       'acceleration_source': 'topic', 'reference_timeout': 0.0,
+                       'diagnostics_period': 0.2,
                        'friction': {'viscous': [0.1] * 7}}, namespace='swap')
     session.probe.subscribe('/diagnostics', DiagnosticArray)
     description = session.probe.publisher('/swap/robot_description', String, DESCRIPTION_QOS)
