@@ -32,11 +32,26 @@ Only the components of c across gravity enter one pose (the moment is
 c x m g0), so the fit needs poses whose gravity directions, seen in the
 end-effector frame, differ: rotating about the vertical adds nothing.
 The inertia does not enter static torques and is not estimated.
+
+An arm that has just arrived at a pose is still settling: its velocity decays
+but does not vanish, and over a short hold the mean of B qdd is not small next to
+the payload's torques. Over a stretch of still samples from t0 to t1 that mean is
+B (qd(t1) - qd(t0)) / (t1 - t0) whatever qdd did in between, so each pose's mean
+residual is corrected by it, less the B qdd that the residual's model already took
+out. The velocities at the two ends are read from the positions (the change of the
+mean q between the first two bins of the stretch, and between the last two), which
+encoders measure far more finely than velocities; the residual is averaged over the
+same span, from the middle of the first pair of bins to the middle of the last. B is
+the model's at the pose, plus, once a first fit has found the payload, that payload
+as a point mass at its CoM: its share of the settling's inertial torque. What is
+left is the payload's rotational inertia times the small accelerations that the
+stillness tolerances admit.
 """
 
 import collections
 import dataclasses
 import math
+from typing import Deque
 from typing import Optional
 from typing import Tuple
 
@@ -52,7 +67,12 @@ from manip_dynamics.core.values import number
 
 #: Quasi-static samples of one pose are summed in bins of at most this duration [s];
 #: the window drops whole bins, so it may drop up to this much of its oldest data.
-BIN_DURATION = 0.1
+#: The mean positions of a still stretch's first two and last two bins give its
+#: velocities at both ends (see the module doc): bins long enough to average the
+#: position noise, short next to a hold.
+BIN_DURATION = 0.05
+#: At most this many poses are listed, with how long each was still, in a refusal.
+LISTED_POSES = 12
 #: A total mass below this [kg] (or within 3 standard deviations of 0) is no payload.
 MASS_RESOLUTION = 1e-3
 #: Default largest condition number of the column-scaled regressor (see the tests).
@@ -78,6 +98,7 @@ class PayloadEstimate:
         residual_rms: RMS of the fit's residual over pose-averaged torques [N·m].
         samples: Quasi-static samples in the window.
         poses: Poses held long enough, fitted as one average each.
+        still: How long each pose seen in the window was still [s], in order.
         orientations: Distinct end-effector orientations among them.
         condition: Condition number of the column-scaled regressor.
     """
@@ -86,7 +107,7 @@ class PayloadEstimate:
     message: str
     mass: float = math.nan
     com: Tuple[float, float, float] = (math.nan,) * 3
-    inertia: Tuple[float, ...] = ZERO_INERTIA
+    inertia: Tuple[float, float, float, float, float, float] = ZERO_INERTIA
     mass_std: float = math.nan
     com_std: Tuple[float, float, float] = (math.nan,) * 3
     added_mass: float = math.nan
@@ -96,6 +117,7 @@ class PayloadEstimate:
     poses: int = 0
     orientations: int = 0
     condition: float = math.nan
+    still: Tuple[float, ...] = ()
 
     @property
     def payload(self) -> Optional[Payload]:
@@ -110,6 +132,58 @@ def _positive(name, value):
                   lambda x: x > 0.0)
 
 
+class _Bin:
+    """Sums of the still samples of one pose and one still stretch, over <= BIN_DURATION."""
+
+    __slots__ = ('pose', 'stretch', 't_first', 't_last', 'count', 't', 'q', 'r', 'qdd')
+
+    def __init__(self, pose, stretch, t, q, r, qdd):
+        self.pose = pose
+        self.stretch = stretch
+        self.t_first = self.t_last = self.t = t
+        self.count = 1
+        self.q, self.r, self.qdd = q.copy(), r.copy(), qdd.copy()
+
+    def add(self, t, q, r, qdd):
+        self.t_last = t
+        self.count += 1
+        self.t += t
+        self.q += q
+        self.r += r
+        self.qdd += qdd
+
+
+@dataclasses.dataclass
+class _Pose:
+    """One pose of the window, its still stretches averaged (see PayloadEstimator._poses).
+
+    Attributes:
+        count: Samples.
+        still: How long it was still [s].
+        q: Mean position.
+        r: Mean residual [N·m].
+        qdd_model: Mean of the qdd the residual's model used.
+        qdd: Mean qdd of the arm, from the velocities at the stretches' ends.
+    """
+
+    count: int
+    still: float
+    q: np.ndarray
+    r: np.ndarray
+    qdd_model: np.ndarray
+    qdd: np.ndarray
+
+    def static(self, B, B_added=None):
+        """Return the mean residual less the inertial torque of the mean qdd [N·m].
+
+        Args:
+            B: The residual model's inertia at ``q``.
+            B_added: What the payload still to be found adds to it, if known.
+        """
+        r = self.r + B @ (self.qdd_model - self.qdd)
+        return r if B_added is None else r - B_added @ self.qdd
+
+
 class PayloadEstimator:
     """Collects quasi-static samples and fits the payload their torque residual reveals.
 
@@ -118,27 +192,31 @@ class PayloadEstimator:
     Quasi-static samples are averaged per pose (consecutive samples within
     ``pose_tol`` of the pose's first one), and every pose weighs the same in
     the fit, so a long-held pose does not dominate and noise averages out.
+    Each pose's mean is corrected for the settling of the arm (see the module doc).
 
     Args:
         model: The DynamicsModel the residual was computed with: :meth:`estimate`
-            uses its kinematics, gravity and configured payload (call it from the
-            thread that uses the model, like every model call).
+            uses its kinematics, inertia, gravity and configured payload (call it from
+            the thread that uses the model, like every model call).
         window: Only samples stamped at most this long before the newest stamp are
             fitted [s] (to within :data:`BIN_DURATION`, never older).
         qd_tol: A sample is quasi-static when every |qd_i| <= qd_tol [rad/s or m/s]
             (above a still arm's velocity noise, ~1e-3; Coriolis torques negligible),
-        qdd_tol: ... and every |qdd_i| <= qdd_tol [rad/s^2 or m/s^2] (the payload's own
-            inertial torque is then ~1 % of its weight's), qdd being the change of qd
-            since the newest sample at least ``accel_span`` older, over that time.
-        accel_span: [s] Differencing qd over >= 100 ms makes 1e-3 rad/s of velocity
-            noise read as ~0.014 rad/s^2, well below qdd_tol, at any rate; streams
-            slower than 10 Hz use the previous sample. Differences lag, so a still
-            sample is used once the next ``2 accel_span`` of samples are still too:
-            the start of a motion is dropped (and the newest ``2 accel_span`` wait).
+        qdd_tol: ... and every |qdd_i| <= qdd_tol [rad/s^2 or m/s^2], qdd being the change
+            of qd since the newest sample at least ``accel_span`` older, over that time.
+            The settling correction takes out the inertial torque of what is left, up to
+            the payload's rotational inertia, which no static pose reveals.
+        accel_span: [s] Over it qd may change by qdd_tol x accel_span (0.01 rad/s with
+            the defaults), far more than 1e-3 rad/s of velocity noise makes it change, at
+            any rate; streams slower than 1 / accel_span use the previous sample. A still
+            sample is used once the samples of the next ``accel_span`` are still too, so
+            that qd changes little both before and after it: the start of a motion is
+            dropped (and the newest ``accel_span`` of samples waits).
         max_gap: [s] A sample with no earlier sample within this time is not judged
             (and not used): qd differenced over a long gap says nothing of qdd.
         pose_tol: [rad or m] Pose averaging tolerance, per joint.
-        min_pose_duration: [s] A pose is fitted when its samples span at least this.
+        min_pose_duration: [s] A pose is fitted when it was still for at least this
+            long (its still stretches added up).
         min_samples: Quasi-static samples needed in the window.
         min_orientations: Distinct end-effector orientations needed among the poses.
         orientation_angle: [deg] Two poses' orientations are distinct when the
@@ -148,8 +226,8 @@ class PayloadEstimator:
             regressor (the fit is refused above it: the poses do not determine it).
     """
 
-    def __init__(self, model, window=120.0, qd_tol=0.02, qdd_tol=0.1, accel_span=0.1,
-                 max_gap=1.0, pose_tol=0.02, min_pose_duration=0.5, min_samples=10,
+    def __init__(self, model, window=120.0, qd_tol=0.02, qdd_tol=0.2, accel_span=0.05,
+                 max_gap=1.0, pose_tol=0.02, min_pose_duration=0.2, min_samples=10,
                  min_orientations=3, orientation_angle=20.0, max_condition=MAX_CONDITION):
         self.model = model
         self.window = _positive('window', window)
@@ -164,15 +242,21 @@ class PayloadEstimator:
         self.orientation_angle = _positive('orientation_angle', orientation_angle)
         self.max_condition = _positive('max_condition', max_condition)
         self._n = model.n
+        self._no_qdd = np.zeros(self._n)
         self.reset()
 
     def reset(self) -> None:
         """Forget every sample (call it when the payload or model changes, and per estimate)."""
-        self._history = collections.deque()   # (t, q, qd or None): judging qdd
-        self._pending = collections.deque()   # (t, q, r) still, awaiting confirmation
-        self._bins = collections.deque()      # [pose, t_first, t_last, count, sum q, sum r]
+        # (t, q, qd or None): judging qdd
+        self._history: Deque[Tuple[float, np.ndarray, Optional[np.ndarray]]] = \
+            collections.deque()
+        # (t, q, r, qdd) still, to be confirmed
+        self._pending: Deque[Tuple[float, np.ndarray, np.ndarray, np.ndarray]] = \
+            collections.deque()
+        self._bins: Deque[_Bin] = collections.deque()  # in stamp order
         self._pose = -1
         self._pose_q = None
+        self._stretch = 0                     # counts the interruptions of stillness
         self._last = None
         self.received = 0
         self.moving = 0
@@ -186,10 +270,10 @@ class PayloadEstimator:
                                  self.model.joint_names)
         return x
 
-    def add(self, t, q, qd, tau_residual) -> bool:
+    def add(self, t, q, qd, tau_residual, qdd=None) -> bool:
         """Add one sample; return whether it is judged quasi-static.
 
-        A quasi-static sample is kept, and used once the next ``2 accel_span``
+        A quasi-static sample is kept, and used once the next ``accel_span``
         seconds of samples are quasi-static too.
 
         Args:
@@ -199,6 +283,8 @@ class PayloadEstimator:
             qd: Joint velocities, or None to difference q instead.
             tau_residual: tau_meas - (B qdd + C qd + F_v qd + F_s sign(qd) + g) of the
                 model with its configured payload [N·m]: the package's tau_ext.
+            qdd: The accelerations in that residual's B qdd [rad/s^2 or m/s^2]
+                (default zeros: acceleration_source zero).
 
         Raises:
             DynamicsError: wrong length or non-finite input (nothing is added).
@@ -210,6 +296,7 @@ class PayloadEstimator:
         r = self._vector(tau_residual, 'tau_residual')
         if qd is not None:
             qd = self._vector(qd, 'qd')
+        a = self._no_qdd if qdd is None else self._vector(qdd, 'qdd')
         if self._last is not None and t < self._last:
             self.reset()
         self._last = t
@@ -217,15 +304,16 @@ class PayloadEstimator:
         still = self._judge(t, q, qd)
         pending = self._pending
         if still:
-            pending.append((t, q, r))
-            settled = t - 2.0 * self.accel_span
+            pending.append((t, q, r, a))
+            settled = t - self.accel_span
             while pending and pending[0][0] <= settled:
                 self._keep(*pending.popleft())
         else:
             self.moving += 1 + len(pending)
             pending.clear()
+            self._stretch += 1
         cutoff = t - self.window
-        while self._bins and self._bins[0][2] < cutoff:
+        while self._bins and self._bins[0].t_last < cutoff:
             self._bins.popleft()
         return still
 
@@ -246,38 +334,78 @@ class PayloadEstimator:
             return False
         return np.max(np.abs(qd - ref[2])) <= self.qdd_tol * (t - ref[0])
 
-    def _keep(self, t, q, r):
+    def _keep(self, t, q, r, a):
         if self._pose_q is None or np.max(np.abs(q - self._pose_q)) > self.pose_tol:
             self._pose += 1
             self._pose_q = q
         last = self._bins[-1] if self._bins else None
-        if last is None or last[0] != self._pose or t - last[1] >= BIN_DURATION:
-            self._bins.append([self._pose, t, t, 1, q.copy(), r.copy()])
+        if (last is None or last.pose != self._pose or last.stretch != self._stretch
+                or t - last.t_first >= BIN_DURATION):
+            self._bins.append(_Bin(self._pose, self._stretch, t, q, r, a))
         else:
-            last[2] = t
-            last[3] += 1
-            last[4] += q
-            last[5] += r
+            last.add(t, q, r, a)
 
     def _poses(self):
-        """Return (samples, [(count, t_first, t_last, mean q, mean r)]) in the window."""
+        """Return (samples, [_Pose]) of the window, in the order the poses were held.
+
+        In each still stretch of bins 0..K (K >= 2) with mean stamps t_k, the mean
+        velocity between bins k and k+1 is (q_k+1 - q_k) / (t_k+1 - t_k), that of the
+        arm at the middle of the two; from the first such middle to the last, qdd
+        integrates to the last of these velocities less the first, and the residual
+        and the model's qdd integrate as bins 1..K-1, each over half the time from its
+        neighbour before to its neighbour after. A pose adds up its stretches.
+        """
         if self._last is None:
             return 0, []
         cutoff = self._last - self.window
-        poses = {}
+        stretches = {}
         samples = 0
-        for pose, t0, t1, count, sq, sr in self._bins:
-            if t0 < cutoff:
+        for b in self._bins:
+            if b.t_first < cutoff:
                 continue
-            samples += count
-            if pose not in poses:
-                poses[pose] = [0, t0, t1, np.zeros(self._n), np.zeros(self._n)]
-            p = poses[pose]
-            p[0] += count
-            p[1], p[2] = min(p[1], t0), max(p[2], t1)
-            p[3] += sq
-            p[4] += sr
-        return samples, [(c, t0, t1, sq / c, sr / c) for c, t0, t1, sq, sr in poses.values()]
+            samples += b.count
+            stretches.setdefault((b.pose, b.stretch), []).append(b)
+        poses = {}
+        n = self._n
+        for (pose, _), bins in stretches.items():
+            # count, still [s], sums of q, r and model qdd; then the time [s] and the
+            # integrals of r, model qdd and qdd over it
+            p = poses.setdefault(pose, [0, 0.0, np.zeros(n), np.zeros(n), np.zeros(n), 0.0,
+                                        np.zeros(n), np.zeros(n), np.zeros(n)])
+            p[1] += bins[-1].t_last - bins[0].t_first
+            for b in bins:
+                p[0] += b.count
+                p[2] += b.q
+                p[3] += b.r
+                p[4] += b.qdd
+            if len(bins) < 3:
+                continue
+            t = [b.t / b.count for b in bins]
+            for k in range(1, len(bins) - 1):
+                dt = 0.5 * (t[k + 1] - t[k - 1])
+                p[5] += dt
+                p[6] += dt / bins[k].count * bins[k].r
+                p[7] += dt / bins[k].count * bins[k].qdd
+            first, second, last, before = bins[0], bins[1], bins[-1], bins[-2]
+            p[8] += ((last.q / last.count - before.q / before.count) / (t[-1] - t[-2])
+                     - (second.q / second.count - first.q / first.count) / (t[1] - t[0]))
+        out = []
+        for count, still, sq, sr, sa, span, ir, ia, iqdd in poses.values():
+            if span > 0.0:
+                out.append(_Pose(count, still, sq / count, ir / span, ia / span, iqdd / span))
+            else:  # no stretch of 3 bins: no settling seen, the plain means
+                out.append(_Pose(count, still, sq / count, sr / count, sa / count,
+                                 np.zeros(n)))
+        return samples, out
+
+    def _still_list(self, poses):
+        """Return how long each pose was still, and how long it needed to be, as text."""
+        listed = ', '.join(f'{p.still:.2f}' for p in poses[:LISTED_POSES])
+        if len(poses) > LISTED_POSES:
+            listed += f' and {len(poses) - LISTED_POSES} more'
+        return (f'still per pose {listed} s; a pose needs >= {self.min_pose_duration:g} s '
+                f'of samples with |qd| <= {self.qd_tol:g} and |qdd| <= {self.qdd_tol:g} '
+                f'({self.accel_span:g} s before and after each)')
 
     def estimate(self, configured=None) -> PayloadEstimate:
         """Fit the payload the quasi-static samples in the window reveal.
@@ -297,38 +425,51 @@ class PayloadEstimator:
         if not np.linalg.norm(g0) > 0.0:
             return PayloadEstimate(False, 'gravity is zero: static torques carry no payload')
         samples, poses = self._poses()
+        still = tuple(p.still for p in poses)
         if samples < self.min_samples:
+            listed = f'; {self._still_list(poses)}' if poses else ''
             return PayloadEstimate(
                 False, f'too few quasi-static samples: {samples} in the last {self.window:g} s '
                 f'of sample stamps, need {self.min_samples} ({self.moving} of {self.received} '
                 f'samples since the reset were moving: |qd| > {self.qd_tol:g} or |qdd| > '
-                f'{self.qdd_tol:g}); hold the arm still in each orientation', samples=samples)
-        held = [p for p in poses if p[0] >= 2 and p[2] - p[1] >= self.min_pose_duration]
+                f'{self.qdd_tol:g}{listed}); hold the arm still in each orientation',
+                samples=samples, still=still)
+        held = [p for p in poses if p.count >= 2 and p.still >= self.min_pose_duration]
         directions = []
-        Y, r = [], []
-        for _, _, _, q, tau in held:
-            Y.append(payload_regressor(model, q))
-            r.append(tau)
-            R, _ = model.frame_placement(q, model.end_effector_frame)
+        rows, B = [], []
+        for p in held:
+            rows.append(payload_regressor(model, p.q))
+            B.append(model.inertia(p.q))
+            R, _ = model.frame_placement(p.q, model.end_effector_frame)
             directions.append(R.T @ g0 / np.linalg.norm(g0))
         distinct = _distinct(directions, math.radians(self.orientation_angle))
-        counts = dict(samples=samples, poses=len(held), orientations=distinct)
+        counts = dict(samples=samples, poses=len(held), orientations=distinct, still=still)
         if distinct < self.min_orientations:
             return PayloadEstimate(
                 False, f'{distinct} distinct end-effector orientations of the '
                 f'{self.min_orientations} needed (among {len(held)} poses held still >= '
                 f'{self.min_pose_duration:g} s; orientations differ when gravity seen from '
                 f'the end effector turns by >= {self.orientation_angle:g} deg, so turning '
-                'about the vertical does not count): tilt the end effector into more '
-                'orientations and hold each', **counts)
-        phi1, cov, rms, condition, weakest = _least_squares(np.vstack(Y), np.concatenate(r))
+                f'about the vertical does not count; {self._still_list(poses)}): tilt the '
+                'end effector into more orientations and hold each', **counts)
+        Y = np.vstack(rows)
+        r = np.concatenate([p.static(b) for p, b in zip(held, B)])
+        phi1, cov, rms, condition, weakest = _least_squares(Y, r)
         if not condition <= self.max_condition:
             return PayloadEstimate(
                 False, f'the poses do not determine the fit: condition number '
                 f'{condition:.3g} > {self.max_condition:g} (least determined: {weakest}); '
                 'tilt the end effector further between orientations', condition=condition,
                 **counts)
-        phi = np.concatenate(([m0], m0 * np.asarray(c0))) + phi1
+        phi0 = np.concatenate(([m0], m0 * np.asarray(c0)))
+        phi = phi0 + phi1
+        if phi[0] > MASS_RESOLUTION:
+            # Once more with the inertia the fitted payload adds, as a point mass: its
+            # share of the settling's inertial torque, which B of the model lacks.
+            r = np.concatenate([p.static(b, _added_inertia(model, p.q, phi, phi0))
+                                for p, b in zip(held, B)])
+            phi1, cov, rms, condition, weakest = _least_squares(Y, r)
+            phi = phi0 + phi1
         m = float(phi[0])
         m_std = float(math.sqrt(cov[0, 0]))
         common = dict(added_mass=float(phi1[0]), added_moment=tuple(phi1[1:].tolist()),
@@ -353,6 +494,24 @@ class PayloadEstimator:
                 f'{_quality(common)}')
         return PayloadEstimate(True, text, mass=m, com=tuple(c.tolist()),
                                com_std=tuple(c_std.tolist()), **common)
+
+
+def _added_inertia(model, q, phi, phi0):
+    """Return B(q) of the point mass phi less that of phi0 ([m, m c], m > 0) [kg·m^2].
+
+    The velocity of the point c of the end effector is J_c qd, J_c = J_P - S(R c) J_O,
+    so a point mass m there adds m J_c^T J_c to B.
+    """
+    J = model.jacobian(q)
+    R, _ = model.frame_placement(q, model.end_effector_frame)
+    B = np.zeros((model.n, model.n))
+    for sign, (m, *mc) in ((1.0, phi), (-1.0, phi0)):
+        if m > 0.0:
+            x, y, z = R @ (np.asarray(mc) / m)
+            S = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+            J_c = J[:3] - S @ J[3:]
+            B += sign * m * (J_c.T @ J_c)
+    return B
 
 
 def _least_squares(Y, r):

@@ -86,6 +86,7 @@ class PayloadFeed:
         self.estimator = PayloadEstimator(model)
         self._q = np.zeros(n)
         self._qd = np.zeros(n)
+        self._qdd = np.zeros(n)
         self._r = np.zeros(n)
         self._residual = np.zeros(n)
         self._count = 0
@@ -100,7 +101,7 @@ class PayloadFeed:
         """Feed one accepted sample with efforts (the hot path: in-place sums only).
 
         Args:
-            terms: The sample's DynamicsTerms (q, tau and J^T h_e are read).
+            terms: The sample's DynamicsTerms (q, the qdd in tau, and tau are read).
             sample: The :class:`~manip_dynamics.node.outputs.Sample` (stamp, tau_meas).
             qd: The sample's measured velocities, or None when it had none.
         """
@@ -114,6 +115,7 @@ class PayloadFeed:
         if self._count == 0:
             self._t0 = self._t_sum = t
             np.copyto(self._q, terms.q)
+            np.copyto(self._qdd, terms.qdd)
             np.copyto(self._r, residual)
             self._velocity = qd is not None
             if qd is not None:
@@ -121,6 +123,7 @@ class PayloadFeed:
         else:
             self._t_sum += t
             self._q += terms.q
+            self._qdd += terms.qdd
             self._r += residual
             if qd is None:
                 self._velocity = False
@@ -137,7 +140,8 @@ class PayloadFeed:
         count, self._count = self._count, 0
         qd = self._qd / count if self._velocity else None
         try:
-            self.estimator.add(self._t_sum / count, self._q / count, qd, self._r / count)
+            self.estimator.add(self._t_sum / count, self._q / count, qd, self._r / count,
+                               self._qdd / count)
         except DynamicsError:
             pass  # a non-finite average (overflowing inputs): the period is left out
 

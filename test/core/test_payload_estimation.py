@@ -20,9 +20,13 @@ efforts (plus seeded noise). The model is the bare arm (or one with another
 payload configured), and the residual fed to the estimator is the package's
 tau_ext = tau_meas - (B qdd + C qd + g) of that model, as the node computes it.
 The regressor is checked against finite differences of the payload's potential.
+Last, a PD-controlled Panda (test/payload_pd_arm.py) that, like a real arm, is still
+settling when it arrives at a pose and is held there only about a second.
 """
 
+import functools
 import math
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -45,6 +49,9 @@ from manip_dynamics.core.payload import payload_regressor
 from manip_dynamics.core.payload_estimation import PayloadEstimator
 from manip_dynamics.core.robot_model import urdf_from_file
 from manip_dynamics.core.robot_model import urdf_path_from_robot_name
+from payload_pd_arm import bare_panda
+from payload_pd_arm import PDPanda
+from payload_poses import SIX_POSES
 
 RATE = 100.0      # joint_states rate of the simulation [Hz]
 NOISE = 0.05      # effort noise [N·m]
@@ -217,7 +224,7 @@ def test_too_few_samples_are_refused_and_reset_forgets():
     result = estimator.estimate()
     assert not result.success
     assert 'too few quasi-static samples: 0' in result.message
-    arm.feed(estimator, poses=arm.poses[:1], hold=0.35, move=0.0)
+    arm.feed(estimator, poses=arm.poses[:1], hold=0.15, move=0.0)
     result = estimator.estimate()
     assert not result.success and 0 < result.samples < 10, result
     assert f'too few quasi-static samples: {result.samples} in' in result.message
@@ -280,14 +287,14 @@ def test_moving_and_accelerating_samples_are_ignored():
     vibrating = [estimator.add(k / RATE, q, np.full(7, 0.015 * (-1) ** k), np.zeros(7))
                  for k in range(50)]
     assert not any(vibrating)
-    ramp = [estimator.add(2.0 + k / RATE, q, np.full(7, -0.018 + 0.002 * k), np.zeros(7))
-            for k in range(19)]                                # qdd = 0.2 rad/s^2
+    ramp = [estimator.add(2.0 + k / RATE, q, np.full(7, -0.018 + 0.003 * k), np.zeros(7))
+            for k in range(13)]                                # qdd = 0.3 rad/s^2
     assert not any(ramp)
     kept = [estimator.add(4.0 + k / RATE, q, np.full(7, 0.004), np.zeros(7)) for k in range(50)]
     assert not any(kept[:5]) and all(kept[5:])  # still once a reference is 45 ms old
-    assert estimator.estimate().samples == 45 - 9  # the newest 2 accel_span not yet used
+    assert estimator.estimate().samples == 45 - 5  # the newest accel_span not yet used
     assert not estimator.add(4.6, q, np.full(7, 0.03), np.zeros(7))  # |qd| > qd_tol
-    assert estimator.estimate().samples == 45 - 9  # and never: a motion came after them
+    assert estimator.estimate().samples == 45 - 5  # and never: a motion came after them
 
 
 def test_velocities_are_differenced_when_absent():
@@ -354,3 +361,90 @@ def test_bad_arguments_raise():
     with pytest.raises(NonFiniteError, match='q'):
         estimator.add(0.0, [0, 0, float('nan'), 0, 0, 0], None, np.zeros(6))
     assert estimator.received == 0
+
+
+PD_PAYLOAD = (1.2, (0.02, -0.01, 0.08), (0.004, 0.0, 0.0, 0.004, 0.0, 0.002))
+
+
+@functools.lru_cache(maxsize=None)
+def pd_tour(hold, seed=0):
+    """A PD tour of SIX_POSES held ``hold`` s; its 10 ms averages and their residuals."""
+    run = PDPanda(*PD_PAYLOAD, seed=seed).tour(SIX_POSES, hold)
+    t, q, qd, effort = run.averages(0.01)  # what the node's feed hands the estimator
+    model = bare_panda()
+    residual = np.array([effort[k] - model.compute(q[k], qd[k]).tau for k in range(t.size)])
+    return run, (t, q, qd, residual)
+
+
+def pd_estimate(hold, seed=0, qdd=None, residual=None, **options):
+    """Feed a PD tour to an estimator; return its estimate."""
+    _, (t, q, qd, tau_ext) = pd_tour(hold, seed)
+    tau_ext = tau_ext if residual is None else residual
+    estimator = PayloadEstimator(bare_panda(), **options)
+    for k in range(t.size):
+        estimator.add(t[k], q[k], qd[k], tau_ext[k], None if qdd is None else qdd[k])
+    return estimator.estimate()
+
+
+def assert_pd_payload(result):
+    """All six poses fitted; mass within 0.1 %, CoM within 0.15 mm and 4 of its sigmas."""
+    mass, com, _ = PD_PAYLOAD
+    assert result.success, result.message
+    assert result.poses == 6 and result.orientations >= 5, result
+    assert abs(result.mass - mass) <= 1e-3 * mass, result
+    assert abs(result.mass - mass) <= 4.0 * result.mass_std, result
+    error = np.abs(np.subtract(result.com, com))
+    assert np.all(error <= 1.5e-4), f'com error {error} m: {result.message}'
+    assert np.all(error <= 4.0 * np.array(result.com_std)), result
+
+
+def test_the_pd_arm_settles_for_0_4_to_0_5_s_after_it_arrives():
+    """The scenario: after the reference arrives the arm needs 0.4-0.5 s below 0.02 rad/s."""
+    run, _ = pd_tour(1.2)
+    settling = run.settling_times(0.02)
+    assert all(0.35 <= s <= 0.5 for s in settling), settling
+    assert max(settling) > 0.45, settling
+
+
+def test_a_pd_arm_held_1_2_s_per_pose_gives_the_payload():
+    """Six poses held 1.2 s, 0.4-0.5 s of which settling: every pose is used, accurately."""
+    assert_pd_payload(pd_estimate(1.2))
+
+
+@pytest.mark.parametrize('seed', [0, 1])
+def test_holds_of_1_s_after_arrival_are_enough(seed):
+    """Held 1 s after the reference arrives (about 0.5 s still): the same accuracy."""
+    result = pd_estimate(1.0, seed)
+    assert_pd_payload(result)
+    assert all(0.3 < still < 0.6 for still in result.still), result.still
+
+
+def test_a_residual_that_took_out_some_qdd_is_told_so():
+    """A model that used a qdd (acceleration_source topic) gives the same fit when told."""
+    _, (t, q, _, residual) = pd_tour(1.0)
+    model = bare_panda()
+    rng = np.random.default_rng(5)
+    qdd = rng.normal(0.0, 0.05, q.shape)  # e.g. a noisy reference acceleration
+    taken_out = np.array([model.inertia(q[k]) @ qdd[k] for k in range(t.size)])
+    plain = pd_estimate(1.0)
+    told = pd_estimate(1.0, qdd=qdd, residual=residual - taken_out)
+    assert told.success and told.poses == plain.poses, told.message
+    assert abs(told.mass - plain.mass) < 1e-4 * plain.mass, (told.mass, plain.mass)
+    assert np.max(np.abs(np.subtract(told.com, plain.com))) < 1e-5, (told.com, plain.com)
+
+
+def test_a_refusal_says_how_long_each_pose_was_still_and_needed_to_be():
+    """Holds too short: the message lists each pose's still time and the time needed."""
+    run, _ = pd_tour(0.7)
+    result = pd_estimate(0.7)
+    assert not result.success
+    assert 'distinct end-effector orientations' in result.message, result.message
+    match = re.search(r'still per pose ([\d., ]+) s; a pose needs >= 0.2 s', result.message)
+    assert match, result.message
+    listed = [float(x) for x in match.group(1).split(', ')]
+    assert listed == [round(s, 2) for s in result.still] and len(listed) == 6, result
+    assert result.poses == sum(s >= 0.2 for s in result.still) < 3
+    # Each is the time the arm was still: from its settling to the end of the hold, less
+    # the qdd span at each end (0.05 s) and up to one bin (0.05 s).
+    for still, settled in zip(result.still, run.settling_times(0.02)):
+        assert 0.7 - settled - 0.2 <= still <= 0.7 - settled, (still, settled)

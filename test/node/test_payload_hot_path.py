@@ -104,15 +104,15 @@ def test_capacity_message_is_reused_and_matches_the_core(context):  # noqa: F811
 
 
 def test_estimator_gets_10_ms_averages_of_full_effort_samples(context):  # noqa: F811
-    """1 kHz samples: one estimator call per 10 ms, with the means; partial efforts and
-    NaN efforts are left out; samples without velocity make a block's qd None."""
+    """1 kHz samples: one estimator call per 10 ms, with the means (of the qdd in tau too);
+    partial and NaN efforts are left out; samples without velocity make a block's qd None."""
     harness = Harness(context, subscribed=False)
     try:
         feed = harness.node.server.served.payload_feed
         rng = np.random.default_rng(9)
         calls = []
         with mock.patch.object(feed.estimator, 'add',
-                               lambda t, q, qd, r: calls.append((t, q, qd, r))):
+                               lambda t, q, qd, r, qdd: calls.append((t, q, qd, r, qdd))):
             kept = []
             for k in range(60):
                 stamp = divmod(int(round((5.0 + 7e-4 * k) * 1e9)), 10 ** 9)
@@ -137,8 +137,9 @@ def test_estimator_gets_10_ms_averages_of_full_effort_samples(context):  # noqa:
                 blocks.append([])
             blocks[-1].append(sample)
         assert len(calls) == len(blocks) == 4
-        for (t, q, qd, r), block in zip(calls, blocks):
+        for (t, q, qd, r, qdd), block in zip(calls, blocks):
             assert abs(t - np.mean([s[0] for s in block])) < 1e-9
+            assert np.array_equal(qdd, np.zeros(7))  # the qdd in tau: acceleration_source zero
             np.testing.assert_allclose(q, np.mean([s[1] for s in block], axis=0), atol=1e-12)
             np.testing.assert_allclose(r, np.mean([s[3] for s in block], axis=0), atol=1e-9)
             if any(s[2] is None for s in block):
