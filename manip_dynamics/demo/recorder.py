@@ -39,11 +39,19 @@ taken). Samples lacking a topic, or whose pair is not found within
 and counted. Example::
 
     dynamics_record --duration 5 --output panda.npz && dynamics_plot --from-recording panda.npz
+
+The output path is checked before anything is recorded (its directory must exist and
+take a new file; ``.npz`` is added when missing). If writing it fails all the same
+(the directory removed meanwhile, a full disk), the recording goes to a file in the
+temporary directory instead, which the error line names (exit code 1).
+SIGINT/SIGTERM end the recording early and keep what was received.
 """
 
 import argparse
+import os
 import signal
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -53,10 +61,15 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from manip_dynamics.node.runtime import ignore_signals
 from manip_dynamics.node.runtime import tool_main
+from manip_dynamics.tools.arguments import file_to_write
+from manip_dynamics.tools.arguments import positive
+from manip_dynamics.tools.arguments import ros_name
 
 NODE_NAME = 'dynamics_record'
 #: Topics of the node that are recorded, with their type.
@@ -191,15 +204,18 @@ def assemble(received, node=''):
     return out, dropped
 
 
-def record(node, duration, timeout):
+def record(node, duration, timeout, stopped=lambda: False):
     """Record ``duration`` seconds of the node's outputs; return :func:`assemble`'s result.
 
     Waits up to ``timeout`` seconds for every topic to be matched and a first
-    ``~/torques`` to arrive, then records from there. A SIGINT/SIGTERM ends
-    the recording early and keeps what was received.
+    ``~/torques`` to arrive, then records from there. ``stopped()`` turning true (a
+    SIGINT/SIGTERM, see :func:`main`) ends the recording early and keeps what was
+    received.
     """
     deadline = time.monotonic() + timeout
     while not (node.matched() and node.received['torques']):
+        if stopped():
+            raise RecordError('stopped before the recording started: nothing recorded')
         if time.monotonic() > deadline:
             state = 'no ~/torques message' if node.matched() else 'no publisher of its topics'
             raise RecordError(f'{state} on {node.watched} within {timeout:g} s: is '
@@ -209,7 +225,7 @@ def record(node, duration, timeout):
     node.clear()
     end = time.monotonic() + duration
     try:
-        while time.monotonic() < end:
+        while time.monotonic() < end and not stopped():
             rclpy.spin_once(node, timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -220,50 +236,93 @@ def record(node, duration, timeout):
     return assemble(node.received, node.watched)
 
 
+def save(data, path):
+    """Write the recording to ``path``; if that fails, to a new file elsewhere.
+
+    Returns:
+        (the path written, None) or (the other path written, the error writing ``path``).
+
+    Raises:
+        OSError: nowhere could take it (the temporary directory, the working directory,
+            the home directory), with the first error.
+    """
+    try:
+        np.savez(path, **data)
+        return path, None
+    except OSError as err:
+        first = err
+    for directory in (tempfile.gettempdir(), os.getcwd(), os.path.expanduser('~')):
+        try:
+            fd, other = tempfile.mkstemp(prefix='dynamics_record_', suffix='.npz',
+                                         dir=directory)
+            with os.fdopen(fd, 'wb') as stream:
+                np.savez(stream, **data)
+            return other, first
+        except OSError:
+            continue
+    raise first
+
+
 def parse_args(argv):
     """Parse the command line (without the ROS arguments)."""
     parser = argparse.ArgumentParser(
         prog='dynamics_record', description=__doc__.split('\n')[0].split(': ', 1)[1],
         epilog='ROS arguments (remapping, namespace) go after --ros-args.')
-    parser.add_argument('--node', default='dynamics_node', help='the dynamics_node to '
-                        'record, e.g. /right/dynamics_node (default dynamics_node)')
-    parser.add_argument('--duration', type=float, default=5.0,
+    parser.add_argument('--node', type=ros_name, default='dynamics_node', help='the '
+                        'dynamics_node to record, e.g. /right/dynamics_node (default '
+                        'dynamics_node)')
+    parser.add_argument('--duration', type=positive, default=5.0,
                         help='seconds to record (default 5)')
-    parser.add_argument('--timeout', type=float, default=30.0,
+    parser.add_argument('--timeout', type=positive, default=30.0,
                         help='seconds to wait for the first ~/torques (default 30)')
-    parser.add_argument('--output', '-o', default='recording.npz',
-                        help='.npz file to write (default recording.npz)')
-    args = parser.parse_args(argv)
-    if not (args.duration > 0.0 and args.timeout > 0.0):
-        parser.error('--duration and --timeout must be > 0')
-    return args
+    parser.add_argument('--output', '-o', type=file_to_write('.npz'), default='recording.npz',
+                        help='.npz file to write, .npz added if missing (default '
+                        'recording.npz)')
+    return parser.parse_args(argv)
 
 
 def main(args=None):
-    """Record and write the .npz (exit 0); exit 1 if nothing usable arrived."""
+    """Record and write the .npz (exit 0); exit 1 if nothing usable arrived or it went elsewhere.
+
+    The process handles SIGINT/SIGTERM itself (rclpy installs no handler): a signal only
+    ends the recording at the next step, so that it cannot land inside the assembly or
+    the writing of what was recorded; further signals are ignored from then on.
+    """
     return tool_main(args, parse_args, _run, interrupted=1)
 
 
 def _run(argv, options):
-    rclpy.init(args=argv)
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stop.append(signum))
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = Recorder(options.node)
-        data, dropped = record(node, options.duration, options.timeout)
+        data, dropped = record(node, options.duration, options.timeout, lambda: bool(stop))
     except RecordError as err:
         print(f'dynamics_record: {err}', file=sys.stderr)
         return 1
     finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        ignore_signals()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    np.savez(options.output, **data)
+    try:
+        written, error = save(data, options.output)
+    except OSError as err:
+        print(f'dynamics_record: cannot write the recording to {options.output} nor to a '
+              f'temporary file ({err}): nothing saved', file=sys.stderr)
+        return 1
     t = data['t']
     print(f'dynamics_record: {t.size} samples of {len(data["joint_names"])} joints over '
           f'{t[-1]:.2f} s ({(t.size - 1) / t[-1]:.1f} Hz) from {data["node"]} -> '
-          f'{options.output}; {dropped} incomplete samples dropped; energy match residual '
+          f'{written}; {dropped} incomplete samples dropped; energy match residual '
           f'max {data["energy_residual"].max():.1e}')
+    if error is not None:
+        print(f'dynamics_record: cannot write {options.output} ({error.strerror or error}); '
+              f'the recording is saved in {written} instead', file=sys.stderr)
+        return 1
     return 0
 
 
