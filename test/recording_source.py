@@ -51,6 +51,7 @@ class FakeDynamicsNode:
 
     def __init__(self, probe, node):
         self.probe = probe
+        self.name = node
         self.joint_states = {name: probe.publisher(f'{node}/{name}', JointState)
                              for name in ('torques',) + TERMS}
         self.energy = probe.publisher(f'{node}/energy', Float64MultiArray)

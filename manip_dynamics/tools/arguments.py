@@ -19,13 +19,14 @@ Each function takes the argument's text and returns its value, or raises
 ``<tool>: error: argument --x: <what>`` after the usage line, with exit code 2:
 a bad value is refused before anything is computed or recorded.
 
-* :func:`positive` / :func:`in_range`: finite numbers (NaN and infinities refused).
+* :func:`finite`, :func:`positive`, :func:`in_range`: finite numbers (NaN and infinities
+  refused).
 * :func:`ros_name`: a node name usable as the prefix of its topics, by the rules of
   ROS 2 topic names (tokens of letters, digits and ``_`` not starting with a digit,
-  separated by single ``/``; absolute, relative or ``~``; ``{node}``, ``{ns}``,
-  ``{namespace}`` substitutions).
-* :func:`file_to_write`: a file whose directory exists and takes a new file, with a
-  suffix added when missing.
+  separated by single ``/``; absolute, relative or ``~``; ``{node}`` substitutions, and
+  ``{ns}`` or ``{namespace}`` first); not empty.
+* :func:`file_to_write`: a file whose directory exists (or can be made) and takes a new
+  file, with a suffix added when missing.
 """
 
 import argparse
@@ -35,11 +36,12 @@ import re
 import tempfile
 from typing import Callable
 
-_TOKEN = r'(?:[A-Za-z_][A-Za-z0-9_]*|\{(?:node|ns|namespace)\})'
-_NAME = re.compile(rf'^(?:~(?:/{_TOKEN})*|/?{_TOKEN}(?:/{_TOKEN})*)$')
+_TOKEN = r'(?:[A-Za-z_][A-Za-z0-9_]*|\{node\})'
+_NAME = re.compile(rf'^(?:~|/{_TOKEN}|\{{(?:ns|namespace)\}}|{_TOKEN})(?:/{_TOKEN})*$')
 
 
-def _number(text: str) -> float:
+def finite(text: str) -> float:
+    """Return the finite number that ``text`` holds."""
     try:
         value = float(text)
     except ValueError:
@@ -51,7 +53,7 @@ def _number(text: str) -> float:
 
 def positive(text: str) -> float:
     """Return the finite number > 0 that ``text`` holds."""
-    value = _number(text)
+    value = finite(text)
     if not value > 0.0:
         raise argparse.ArgumentTypeError(f'{text!r} must be > 0')
     return value
@@ -60,7 +62,7 @@ def positive(text: str) -> float:
 def in_range(low: float, high: float, unit: str = '') -> Callable[[str], float]:
     """Return an argparse type for a finite number in [low, high] (``unit`` for messages)."""
     def check(text: str) -> float:
-        value = _number(text)
+        value = finite(text)
         if not low <= value <= high:
             raise argparse.ArgumentTypeError(
                 f'{text!r} must be between {low:g} and {high:g}{unit}')
@@ -73,16 +75,17 @@ def ros_name(text: str) -> str:
     name = text.rstrip('/')
     if not _NAME.match(name):
         raise argparse.ArgumentTypeError(
-            f'{text!r} is not a valid ROS name: use letters, digits and _ (not first), '
-            'separated by /, e.g. /right/dynamics_node')
+            f'{text!r} is not a valid ROS name: names of letters, digits and _, not '
+            'starting with a digit, joined by single /, e.g. /right/dynamics_node')
     return name
 
 
-def file_to_write(suffix: str) -> Callable[[str], str]:
+def file_to_write(suffix: str, new_directories: bool = False) -> Callable[[str], str]:
     """Return an argparse type for a file to write, ``suffix`` (e.g. '.npz') added if missing.
 
-    The directory must exist and accept a new file (tried with an anonymous temporary
-    file, which leaves nothing behind), the path must not be a directory, and an
+    The directory must exist (or, with ``new_directories``, its nearest existing ancestor,
+    in which the writer creates the rest) and accept a new file, tried with an anonymous
+    temporary file that leaves nothing behind; the path must not be a directory, and an
     existing file must be writable.
     """
     def check(text: str) -> str:
@@ -90,15 +93,18 @@ def file_to_write(suffix: str) -> Callable[[str], str]:
         directory = os.path.dirname(os.path.abspath(path))
         if os.path.isdir(path):
             raise argparse.ArgumentTypeError(f'{path} is a directory')
-        if not os.path.isdir(directory):
+        existing = directory
+        while new_directories and not os.path.exists(existing):
+            existing = os.path.dirname(existing)
+        if not os.path.isdir(existing):
             raise argparse.ArgumentTypeError(
                 f'directory {directory} does not exist: create it or write elsewhere')
         try:
-            with tempfile.TemporaryFile(dir=directory):
+            with tempfile.TemporaryFile(dir=existing):
                 pass
         except OSError as err:
             raise argparse.ArgumentTypeError(
-                f'cannot write into {directory} ({err.strerror}): write elsewhere') from None
+                f'cannot write into {existing} ({err.strerror}): write elsewhere') from None
         if os.path.exists(path) and not os.access(path, os.W_OK):
             raise argparse.ArgumentTypeError(f'{path} exists and is not writable')
         return path

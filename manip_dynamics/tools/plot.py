@@ -40,11 +40,18 @@ contact flag::
 
 Whatever the source, the plotted terms are :data:`TERMS` and they add up
 to tau sample by sample. Drawing uses matplotlib's Agg canvas: no display.
+
+Arguments are checked before anything is computed or recorded (finite numbers, at
+most :data:`MAX_SAMPLES` samples offline, a node name, files that can be written; a
+``--save-recording`` without ``.npz`` gets it). A Ctrl-C (SIGINT, or SIGTERM) while
+``--record`` records ends the recording early: what was recorded is plotted. A
+recording that cannot be plotted is kept, and the error line says where.
 """
 
 import argparse
-import math
 import os
+import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -55,6 +62,11 @@ from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.friction import Friction
 from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.tools import push
+from manip_dynamics.tools.arguments import file_to_write
+from manip_dynamics.tools.arguments import finite
+from manip_dynamics.tools.arguments import in_range
+from manip_dynamics.tools.arguments import positive
+from manip_dynamics.tools.arguments import ros_name
 from manip_dynamics.tools.figures import finish_grid
 from manip_dynamics.tools.figures import joint_grid
 from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
@@ -72,6 +84,8 @@ TERMS = (
 #: Per-sample arrays (N x n) every data set holds, besides t, kinetic, potential.
 JOINT_ARRAYS = ('q', 'qd', 'tau') + tuple(key for key, _, _ in TERMS)
 TAU_LABEL = 'tau'
+#: Most samples (duration x rate + 1) an offline plot computes.
+MAX_SAMPLES = 1_000_000
 
 
 class RecordingError(ValueError):
@@ -209,12 +223,45 @@ def write_png(data, output, title=None):
 
 
 def record(seconds, node, output, timeout):
-    """Run ``dynamics_record`` for ``seconds`` into ``output``; raise RecordingError on failure."""
+    """Run ``dynamics_record`` for ``seconds`` into ``output``; return whether it was stopped.
+
+    A SIGINT or SIGTERM meanwhile (a terminal's Ctrl-C reaches both processes) is
+    passed on to the recorder as a SIGINT, which ends its recording early and writes
+    what it has; this process waits for that instead of being interrupted.
+
+    Returns:
+        True when a signal ended the recording early.
+
+    Raises:
+        RecordingError: the recorder failed (it has said why).
+    """
     command = [sys.executable, '-m', 'manip_dynamics.demo.recorder', '--duration', str(seconds),
                '--node', node, '--output', output, '--timeout', str(timeout)]
-    done = subprocess.run(command)
-    if done.returncode != 0:
-        raise RecordingError(f'dynamics_record exited with {done.returncode}')
+    stopped = []
+    child = subprocess.Popen(command)
+
+    def stop(signum, frame):
+        stopped.append(signum)
+        if child.poll() is None:
+            child.send_signal(signal.SIGINT)
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        code = child.wait()
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if code != 0:
+        raise RecordingError(f'dynamics_record exited with {code}')
+    return bool(stopped)
+
+
+def keep(path, output):
+    """Move a temporary recording out of the way of its deletion; return where it went."""
+    fd, kept = tempfile.mkstemp(prefix=os.path.splitext(os.path.basename(output))[0] + '_',
+                                suffix='.npz', dir=tempfile.gettempdir())
+    os.close(fd)
+    shutil.move(path, kept)
+    return kept
 
 
 def parse_args(argv):
@@ -226,32 +273,36 @@ def parse_args(argv):
     source.add_argument('--urdf', help='URDF file path, offline')
     source.add_argument('--from-recording', metavar='NPZ',
                         help='plot a dynamics_record .npz file')
-    source.add_argument('--record', type=float, metavar='SECONDS',
-                        help='record a running dynamics_node for SECONDS, then plot')
+    source.add_argument('--record', type=positive, metavar='SECONDS',
+                        help='record a running dynamics_node for SECONDS, then plot (Ctrl-C '
+                        'ends it early and plots what was recorded)')
     parser.add_argument('--joints', nargs='+', help='joint names, offline (default: arm chain)')
-    parser.add_argument('--duration', type=float,
+    parser.add_argument('--duration', type=positive,
                         help='trajectory length, offline [s] (default 10; push: 3)')
-    parser.add_argument('--rate', type=float,
+    parser.add_argument('--rate', type=positive,
                         help='samples per second, offline [Hz] (default 200; push: 1000)')
-    parser.add_argument('--viscous', nargs='+', type=float, help='F_v per joint, offline')
-    parser.add_argument('--coulomb', nargs='+', type=float, help='F_s per joint, offline')
+    parser.add_argument('--viscous', nargs='+', type=finite, help='F_v per joint, offline')
+    parser.add_argument('--coulomb', nargs='+', type=finite, help='F_s per joint, offline')
     parser.add_argument('--no-wrench', action='store_true',
                         help='offline: no switched sample wrench')
-    parser.add_argument('--node', default='/dynamics_node',
+    parser.add_argument('--node', type=ros_name, default='/dynamics_node',
                         help='--record: full name of the node (default /dynamics_node)')
-    parser.add_argument('--timeout', type=float, default=30.0,
+    parser.add_argument('--timeout', type=positive, default=30.0,
                         help='--record: how long to wait for the node [s] (default 30)')
-    parser.add_argument('--save-recording', metavar='NPZ',
-                        help='--record: keep the recording in this file')
+    parser.add_argument('--save-recording', metavar='NPZ', type=file_to_write('.npz'),
+                        help='--record: keep the recording in this file (.npz added if '
+                        'missing)')
     parser.add_argument('--scenario', choices=('terms', 'push'), default='terms',
                         help='offline: terms (tau split into its terms, the default) or push '
                         '(external-torque estimates during a simulated push while moving)')
-    parser.add_argument('--gain', type=float, default=push.GAIN,
+    parser.add_argument('--gain', type=positive, default=push.GAIN,
                         help=f'--scenario push: observer gain K_O [1/s] (default {push.GAIN:g})')
-    parser.add_argument('--threshold', type=float, default=push.THRESHOLD,
+    parser.add_argument('--threshold', type=in_range(0.0, float('inf')),
+                        default=push.THRESHOLD,
                         help='--scenario push: contact threshold of every joint [N·m] '
                         f'(default {push.THRESHOLD:g})')
-    parser.add_argument('--output', '-o', help='PNG to write (default dynamics_<robot>.png)')
+    parser.add_argument('--output', '-o', type=file_to_write('', new_directories=True),
+                        help='PNG to write (default dynamics_<robot>.png)')
     args = parser.parse_args(argv)
     push_scenario = args.scenario == 'push'
     if push_scenario and (args.from_recording or args.record is not None):
@@ -260,12 +311,15 @@ def parse_args(argv):
         args.duration = 3.0 if push_scenario else 10.0
     if args.rate is None:
         args.rate = 1000.0 if push_scenario else 200.0
-    if args.duration <= 0.0 or args.rate <= 0.0:
-        parser.error('--duration and --rate must be > 0')
-    if not (args.gain > 0.0 and math.isfinite(args.gain)) or not args.threshold >= 0.0:
-        parser.error('--gain must be > 0 and --threshold >= 0')
-    if args.record is not None and args.record <= 0.0:
-        parser.error('--record needs SECONDS > 0')
+    samples = round(args.duration * args.rate) + 1
+    if not 2 <= samples <= MAX_SAMPLES:
+        parser.error(f'--duration {args.duration:g} s at --rate {args.rate:g} Hz is '
+                     f'{samples:g} samples; make it 2 to {MAX_SAMPLES:,}')
+    if args.output is None:
+        try:
+            args.output = file_to_write('', new_directories=True)(default_output(args))
+        except argparse.ArgumentTypeError as err:
+            parser.error(f'the default --output: {err}')
     return args
 
 
@@ -303,26 +357,47 @@ def default_output(args):
 
 
 def main(argv=None):
-    """Write the PNG; exit 2 with one line on bad input or a failed recording."""
+    """Write the PNG; exit 2 with one line on bad input or a failed recording or write.
+
+    A Ctrl-C while the PNG is computed or drawn ends the tool with one line (exit 1).
+    A recording made with ``--record`` that is not plotted is kept (the line says where).
+    """
     args = parse_args(sys.argv[1:] if argv is None else argv)
-    output = args.output or default_output(args)
+    with tempfile.TemporaryDirectory() as tmp:
+        return _plot(args, os.path.join(tmp, 'recording.npz'))
+
+
+def _plot(args, temporary):
+    output = args.output
+    path = None
     try:
         if args.from_recording:
             data = load_recording(args.from_recording)
         elif args.record is not None:
-            with tempfile.TemporaryDirectory() as tmp:
-                path = args.save_recording or os.path.join(tmp, 'recording.npz')
-                record(args.record, args.node, path, args.timeout)
-                data = load_recording(path)
+            path = args.save_recording or temporary
+            if record(args.record, args.node, path, args.timeout):
+                print('dynamics_plot: the recording was stopped early: plotting what was '
+                      'recorded', file=sys.stderr)
+            data = load_recording(path)
         else:
             data = offline_data(args)
-    except (DynamicsError, RecordingError) as err:
-        print(f'dynamics_plot: {err}', file=sys.stderr)
-        return 2
-    if args.scenario == 'push':
-        push.write_png(data, output)
-    else:
-        write_png(data, output)
+        if args.scenario == 'push':
+            push.write_png(data, output)
+        else:
+            write_png(data, output)
+    except (DynamicsError, RecordingError, OSError, KeyboardInterrupt) as err:
+        interrupted = isinstance(err, KeyboardInterrupt)
+        if interrupted:
+            what = 'interrupted: no PNG written'
+        elif isinstance(err, OSError):  # from writing the PNG: the rest raises its own
+            what = f'cannot write {output} ({err.strerror or err})'
+        else:
+            what = str(err)
+        if path is not None and os.path.exists(path):
+            kept = path if path != temporary else keep(path, output)
+            what += f'; the recording is kept in {kept}'
+        print(f'dynamics_plot: {what}', file=sys.stderr)
+        return 1 if interrupted else 2
     print(f'dynamics_plot: wrote {output} ({data["t"].size} samples, '
           f'{len(data["joint_names"])} joints, {data["t"][-1] - data["t"][0]:.2f} s)')
     return 0

@@ -24,6 +24,7 @@ sum to tau both in the data and in the lines actually drawn.
 import os
 import subprocess
 import sys
+import tempfile
 
 from matplotlib import image
 import numpy as np
@@ -180,3 +181,48 @@ def test_bad_recording_is_one_line(tmp_path, capsys):
         err = capsys.readouterr().err
         assert needle in err and err.count('\n') == 1, err
     assert not output.exists()
+
+
+@pytest.mark.parametrize('arguments,needle', [
+    (['--duration', 'nan'], "argument --duration: 'nan' is not a finite number"),
+    (['--duration', 'inf'], "argument --duration: 'inf' is not a finite number"),
+    (['--rate', 'inf'], "argument --rate: 'inf' is not a finite number"),
+    (['--rate', '0'], "argument --rate: '0' must be > 0"),
+    (['--duration', '1e9'], 'samples; make it 2 to 1,000,000'),
+    (['--duration', '1e-9'], 'samples; make it 2 to 1,000,000'),
+    (['--output', '/proc/x.png'], 'argument --output/-o: cannot write into /proc'),
+    (['--output', '{tmp}'], 'is a directory'),
+    (['--viscous', 'nan'], "argument --viscous: 'nan' is not a finite number"),
+    (['--scenario', 'push', '--threshold', 'nan'], "'nan' is not a finite number"),
+    (['--scenario', 'push', '--gain', 'inf'], "'inf' is not a finite number"),
+    (['--record', 'nan'], "argument --record: 'nan' is not a finite number"),
+    (['--record', '1', '--timeout', 'inf'], "argument --timeout: 'inf' is not a finite"),
+    (['--record', '1', '--node', 'bad!name'], "'bad!name' is not a valid ROS name"),
+    (['--record', '1', '--save-recording', '{tmp}/no/keep'], 'directory {tmp}/no does not'),
+])
+def test_bad_arguments_are_one_argparse_line(tmp_path, capsys, arguments, needle):
+    """Each is refused by argparse (exit 2) before anything is computed or recorded."""
+    with pytest.raises(SystemExit) as raised:
+        plot.main([a.format(tmp=tmp_path) for a in arguments])
+    assert raised.value.code == 2
+    err = capsys.readouterr().err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith('dynamics_plot: error: ') and needle.format(tmp=tmp_path) in last, err
+
+
+def test_a_png_that_cannot_be_written_is_one_line(tmp_path, capsys):
+    """A write that fails all the same (a link into /proc) exits 2 with one line."""
+    output = tmp_path / 'x.png'
+    os.symlink('/proc/none/x.png', output)
+    assert plot.main(['--duration', '1', '--output', str(output)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('dynamics_plot: ') and err.count('\n') == 1, err
+    assert f'cannot write {output} (No such file or directory)' in err, err
+
+
+def test_a_missing_png_directory_is_made():
+    """--output into a directory that does not exist yet: it is created (as before)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        output = os.path.join(tmp, 'new', 'deeper', 'x.png')
+        assert plot.main(['--duration', '1', '--rate', '20', '--output', output]) == 0
+        assert os.path.getsize(output) > 10_000
