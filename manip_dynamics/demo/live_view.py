@@ -31,6 +31,11 @@ column ``est. ext``, the estimate tau_ext of the same sample, and
 ``<node>/contact`` (std_msgs/Bool) adds ``contact yes|no`` to the head line,
 with its age once that is more than the window.
 
+When the watched node stops, the last table stays, marked ``STALE`` with the age of
+its sample, once no new sample has arrived for :data:`STALE_AFTER` seconds (or
+``--window`` if longer); after :data:`FORGET_AFTER` seconds the view forgets it and
+says again that it is waiting for the node.
+
 On a terminal the table is redrawn in place (see
 :class:`~manip_dynamics.demo.screen.InPlaceScreen`: cursor home and erase,
 never taller than the terminal), and SIGINT/SIGTERM leave the terminal with
@@ -58,6 +63,8 @@ from std_msgs.msg import Float64MultiArray
 from manip_dynamics.demo.screen import open_screen
 from manip_dynamics.node.runtime import run_node
 from manip_dynamics.node.runtime import tool_main
+from manip_dynamics.tools.arguments import in_range
+from manip_dynamics.tools.arguments import ros_name
 
 NODE_NAME = 'dynamics_live_view'
 #: JointState topics of the node, with the column each one fills.
@@ -73,6 +80,15 @@ ESTIMATE = 'estimate'
 PENDING = 32
 #: A latency beyond this says the stamps are not the current time [s].
 PLAUSIBLE_LATENCY = 60.0
+#: The table is marked stale when its sample arrived longer ago than this (or the window) [s].
+STALE_AFTER = 1.0
+#: ... and forgotten (back to "waiting for") when it arrived longer ago than this [s].
+FORGET_AFTER = 10.0
+#: Refresh rates accepted [Hz]: a timer of a period rclpy can hold, faster than a
+#: terminal shows.
+REFRESH_RANGE = (0.01, 100.0)
+#: Statistics windows accepted [s] (the window keeps one entry per ~/torques message).
+WINDOW_RANGE = (0.01, 60.0)
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                  reliability=ReliabilityPolicy.RELIABLE)
 
@@ -99,14 +115,17 @@ class LiveView(Node):
         node: Name of the dynamics_node (relative names resolve in this node's namespace).
         refresh: Tables per second [Hz].
         window: Span of the rate and latency statistics [s].
-        count: Stop (rclpy shutdown) after this many tables with data; 0: never.
+        count: Stop (rclpy shutdown) after this many tables with fresh data; 0: never.
         stream: Where to print (default sys.stdout): a terminal gets the table
             redrawn in place, anything else plain blocks.
+        clock: Monotonic time [s] of arrivals, ages and statistics (default
+            time.monotonic).
     """
 
     def __init__(self, node='dynamics_node', refresh=4.0, window=1.0, count=0, stream=None,
-                 **kwargs):
+                 clock=time.monotonic, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
+        self._monotonic = clock
         #: Where the frames go; :meth:`screen.close` restores a terminal.
         self.screen = open_screen(stream or sys.stdout)
         self._window = window
@@ -141,22 +160,24 @@ class LiveView(Node):
 
     def _on_torques(self, msg):
         now = self.get_clock().now().nanoseconds
-        self._arrivals.append((time.monotonic(), (now - stamp_ns(msg)) * 1e-9))
+        arrival = self._monotonic()
+        self._arrivals.append((arrival, (now - stamp_ns(msg)) * 1e-9))
         self._store('tau', msg)
+        self._samples[stamp_ns(msg)]['arrived'] = arrival
 
     def _on_energy(self, msg):
         self._energy = msg
 
     def _on_estimate(self, msg):
-        self._last_estimate = time.monotonic()
+        self._last_estimate = self._monotonic()
         self._store(ESTIMATE, msg)
 
     def _on_contact(self, msg):
-        self._contact = (bool(msg.data), time.monotonic())
+        self._contact = (bool(msg.data), self._monotonic())
 
     def statistics(self):
         """Return (rate [Hz], mean latency [s], max latency [s]) over the window."""
-        now = time.monotonic()
+        now = self._monotonic()
         arrivals = self._arrivals
         while arrivals and arrivals[0][0] < now - self._window:
             arrivals.popleft()
@@ -176,7 +197,7 @@ class LiveView(Node):
         complete = [entry for entry in reversed(self._samples.values())
                     if all(column in entry for column in needed)]
         if self._last_estimate is not None and \
-                time.monotonic() - self._last_estimate < self._window:
+                self._monotonic() - self._last_estimate < self._window:
             for entry in complete:
                 if ESTIMATE in entry:
                     return entry
@@ -198,15 +219,27 @@ class LiveView(Node):
         if self._contact is not None:
             flag, since = self._contact
             head += '  contact ' + ('yes' if flag else 'no')
-            age = time.monotonic() - since
+            age = self._monotonic() - since
             if age > self._window:
                 head += f' ({age:.1f} s ago)'
         return head
 
+    def forget(self):
+        """Forget every sample and message received: the node is waited for again."""
+        self._samples.clear()
+        self._arrivals.clear()
+        self._energy = self._contact = self._last_estimate = None
+
     def lines(self):
-        """Return (the lines of one refresh, whether they hold a table)."""
-        head = self.head()
+        """Return (the lines of one refresh, whether they hold a table of fresh data)."""
         sample = self.newest_complete()
+        age = 0.0
+        if sample is not None:
+            age = self._monotonic() - sample.get('arrived', self._monotonic())
+            if age > FORGET_AFTER:
+                self.forget()
+                sample = None
+        head = self.head()
         if sample is None:
             return [head, f'waiting for {self._torques.topic_name} and its terms (is '
                     'dynamics_node running and joint_states published?)'], False
@@ -222,7 +255,11 @@ class LiveView(Node):
             columns.append(np.asarray(estimate.effort))
             titles = COLUMNS + (ESTIMATE_COLUMN,)
         rows = np.column_stack(columns)
-        return [head] + format_table(list(tau.name), rows, columns=titles), True
+        fresh = age <= max(STALE_AFTER, self._window)
+        if not fresh:
+            head += (f'  STALE: last sample {age:.1f} s ago (is {self.watched} still '
+                     'running?)')
+        return [head] + format_table(list(tau.name), rows, columns=titles), fresh
 
     def block(self):
         """Return the text of one refresh (no trailing newline)."""
@@ -246,18 +283,21 @@ def parse_args(argv):
     parser = argparse.ArgumentParser(
         prog='dynamics_live_view', description=__doc__.split('\n')[0].split(': ', 1)[1],
         epilog='ROS arguments (remapping, namespace) go after --ros-args.')
-    parser.add_argument('--node', default='dynamics_node', help='the dynamics_node to watch, '
-                        'e.g. /right/dynamics_node (default dynamics_node, relative to the '
-                        'namespace)')
-    parser.add_argument('--refresh', type=float, default=4.0,
-                        help='tables per second [Hz] (default 4)')
-    parser.add_argument('--window', type=float, default=1.0,
-                        help='span of the rate and latency statistics [s] (default 1)')
+    parser.add_argument('--node', type=ros_name, default='dynamics_node', help='the '
+                        'dynamics_node to watch, e.g. /right/dynamics_node (default '
+                        'dynamics_node, relative to the namespace)')
+    parser.add_argument('--refresh', type=in_range(*REFRESH_RANGE, ' Hz'), default=4.0,
+                        help=f'tables per second [Hz] (default 4; {REFRESH_RANGE[0]:g} to '
+                        f'{REFRESH_RANGE[1]:g})')
+    parser.add_argument('--window', type=in_range(*WINDOW_RANGE, ' s'), default=1.0,
+                        help='span of the rate and latency statistics [s] (default 1; '
+                        f'{WINDOW_RANGE[0]:g} to {WINDOW_RANGE[1]:g})')
     parser.add_argument('--count', type=int, default=0,
-                        help='exit after this many tables with data (default 0: never)')
+                        help='exit after this many tables with fresh data (default 0: '
+                        'never)')
     args = parser.parse_args(argv)
-    if not (args.refresh > 0.0 and args.window > 0.0) or args.count < 0:
-        parser.error('--refresh and --window must be > 0, --count >= 0')
+    if args.count < 0:
+        parser.error('--count must be >= 0')
     return args
 
 
