@@ -30,15 +30,26 @@ this arm is a plant under feedback, as a real one is:
   the motor torques the PD law applies plus measurement noise.
 
 The model an estimator is given is the bare arm with the same armature (a configured
-``armature``), so that the payload is all it lacks.
+``armature``), so that the payload is all it lacks. :func:`estimator_samples` turns a
+tour into what dynamics_node's payload feed hands the estimator: 10 ms averages and
+their inverse-dynamics residuals (acceleration_source zero).
+
+Run as a script, it estimates the payload over several seeds and hold durations and
+prints the errors (the figures of doc/payload_estimation.md)::
+
+    python test/payload_pd_arm.py --seeds 12 --holds 1.0 1.2 2.0
 """
 
+import argparse
 import dataclasses
 import math
+import os
+import sys
 
 import numpy as np
 
 from manip_dynamics import DynamicsModel
+from manip_dynamics.core.payload_estimation import PayloadEstimator
 
 #: Reflected motor inertia per joint of the plant [kg·m^2].
 ARMATURE = (0.3, 0.3, 0.3, 0.3, 0.1, 0.1, 0.1)
@@ -155,3 +166,70 @@ class PDPanda:
             qd = qd + h * self.plant.forward_dynamics(q, qd, tau)
             q = q + h * qd
         return Run(t=np.arange(count) / RATE, arrivals=arrivals, hold=hold, **out)
+
+
+#: The payload of the tests and the sweep: mass [kg], CoM [m], inertia [kg·m^2].
+PAYLOAD = (1.2, (0.02, -0.01, 0.08), (0.004, 0.0, 0.0, 0.004, 0.0, 0.002))
+FEED_PERIOD = 0.01
+
+
+def estimator_samples(run, model):
+    """Return (t, q, qd, tau_ext) of the 10 ms averages of a run, tau_ext of ``model``."""
+    t, q, qd, effort = run.averages(FEED_PERIOD)
+    residual = np.array([effort[k] - model.compute(q[k], qd[k]).tau for k in range(t.size)])
+    return t, q, qd, residual
+
+
+def sweep(seeds, holds, estimator=PayloadEstimator):
+    """Estimate the payload of SIX_POSES tours; return {hold: [(poses, mass err, com err)]}.
+
+    Errors are relative for the mass, the largest component's in metres for the CoM,
+    None when the estimate is refused.
+    """
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from payload_poses import SIX_POSES
+
+    mass, com, _ = PAYLOAD
+    model = bare_panda()
+    found = {hold: [] for hold in holds}
+    for seed in range(seeds):
+        for hold in holds:
+            t, q, qd, residual = estimator_samples(
+                PDPanda(*PAYLOAD, seed=seed).tour(SIX_POSES, hold), model)
+            fitted = estimator(model)
+            for k in range(t.size):
+                fitted.add(t[k], q[k], qd[k], residual[k])
+            result = fitted.estimate()
+            if result.success:
+                found[hold].append((result.poses, abs(result.mass - mass) / mass,
+                                    float(np.max(np.abs(np.subtract(result.com, com))))))
+            else:
+                found[hold].append((result.poses, None, None))
+    return found
+
+
+def main(argv=None):
+    """Print the sweep as a Markdown table."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--seeds', type=int, default=12)
+    parser.add_argument('--holds', type=float, nargs='+', default=[1.0, 1.2, 2.0])
+    args = parser.parse_args(argv)
+    print('| hold [s] | estimates | poses fitted | mass error max (median) | '
+          'CoM error max (median) |')
+    print('|---|---|---|---|---|')
+    for hold, rows in sweep(args.seeds, args.holds).items():
+        ok = [row for row in rows if row[1] is not None]
+        poses = '/'.join(str(p) for p in sorted({row[0] for row in rows}))
+        line = f'| {hold:g} | {len(ok)} of {len(rows)} | {poses} |'
+        if ok:
+            m = sorted(row[1] for row in ok)
+            c = sorted(row[2] for row in ok)
+            line += (f' {100 * m[-1]:.3f} % ({100 * m[len(m) // 2]:.3f} %) |'
+                     f' {1e3 * c[-1]:.3f} mm ({1e3 * c[len(c) // 2]:.3f} mm) |')
+        else:
+            line += ' — | — |'
+        print(line)
+
+
+if __name__ == '__main__':
+    main()

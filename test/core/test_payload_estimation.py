@@ -50,6 +50,8 @@ from manip_dynamics.core.payload_estimation import PayloadEstimator
 from manip_dynamics.core.robot_model import urdf_from_file
 from manip_dynamics.core.robot_model import urdf_path_from_robot_name
 from payload_pd_arm import bare_panda
+from payload_pd_arm import estimator_samples
+from payload_pd_arm import PAYLOAD as PD_PAYLOAD
 from payload_pd_arm import PDPanda
 from payload_poses import SIX_POSES
 
@@ -363,17 +365,11 @@ def test_bad_arguments_raise():
     assert estimator.received == 0
 
 
-PD_PAYLOAD = (1.2, (0.02, -0.01, 0.08), (0.004, 0.0, 0.0, 0.004, 0.0, 0.002))
-
-
 @functools.lru_cache(maxsize=None)
 def pd_tour(hold, seed=0):
-    """A PD tour of SIX_POSES held ``hold`` s; its 10 ms averages and their residuals."""
+    """A PD tour of SIX_POSES held ``hold`` s, and what the node's feed makes of it."""
     run = PDPanda(*PD_PAYLOAD, seed=seed).tour(SIX_POSES, hold)
-    t, q, qd, effort = run.averages(0.01)  # what the node's feed hands the estimator
-    model = bare_panda()
-    residual = np.array([effort[k] - model.compute(q[k], qd[k]).tau for k in range(t.size)])
-    return run, (t, q, qd, residual)
+    return run, estimator_samples(run, bare_panda())
 
 
 def pd_estimate(hold, seed=0, qdd=None, residual=None, **options):
@@ -387,14 +383,14 @@ def pd_estimate(hold, seed=0, qdd=None, residual=None, **options):
 
 
 def assert_pd_payload(result):
-    """All six poses fitted; mass within 0.1 %, CoM within 0.15 mm and 4 of its sigmas."""
+    """All six poses fitted; mass within 0.1 %, CoM within 0.1 mm, both within 4 sigmas."""
     mass, com, _ = PD_PAYLOAD
     assert result.success, result.message
     assert result.poses == 6 and result.orientations >= 5, result
     assert abs(result.mass - mass) <= 1e-3 * mass, result
     assert abs(result.mass - mass) <= 4.0 * result.mass_std, result
     error = np.abs(np.subtract(result.com, com))
-    assert np.all(error <= 1.5e-4), f'com error {error} m: {result.message}'
+    assert np.all(error <= 1e-4), f'com error {error} m: {result.message}'
     assert np.all(error <= 4.0 * np.array(result.com_std)), result
 
 
