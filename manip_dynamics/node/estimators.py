@@ -42,6 +42,10 @@ from manip_dynamics.core.observer import MomentumObserver
 from manip_dynamics.core.observer import ResidualTare
 from manip_dynamics.core.terms import DynamicsTerms
 
+#: Consecutive samples with older stamps after which the clock is taken as reset (the
+#: estimators start afresh); fewer are another publisher's and skipped.
+OLDER_LIMIT = 10
+
 
 class TorqueEstimator(Protocol):
     """What the node needs of an external-torque estimator.
@@ -99,8 +103,7 @@ class ObserverEstimator:
     """
 
     name = 'momentum_observer'
-    #: Consecutive samples with older stamps after which the clock is taken as reset.
-    OLDER_LIMIT = 10
+    OLDER_LIMIT = OLDER_LIMIT
 
     def __init__(self, n: int):
         self.observer = MomentumObserver(n, 50.0)

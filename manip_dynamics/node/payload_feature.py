@@ -42,6 +42,7 @@ from manip_dynamics.core.payload import param_set_snippet
 from manip_dynamics.core.payload import validate_payload
 from manip_dynamics.core.payload import yaml_snippet
 from manip_dynamics.core.payload_estimation import PayloadEstimator
+from manip_dynamics.node.estimators import OLDER_LIMIT
 
 #: Samples stamped within this span are averaged into one estimator sample [s].
 FEED_PERIOD = 0.01
@@ -76,6 +77,9 @@ class PayloadFeed:
         stamps: (first, last) stamp of those samples [s].
         restarted: When the estimator last restarted, as a phrase ('at start-up',
             'after the last estimate', ...).
+        older: Samples skipped since the last restart because their stamp was older than
+            the last one fed (a second publisher with its own clock), and clock_resets:
+            restarts because the stamps kept going back (see :meth:`add`).
     """
 
     needs = frozenset({'tau'})
@@ -96,6 +100,10 @@ class PayloadFeed:
         self.received = 0
         self.stamps = (0.0, 0.0)
         self.restarted = 'at start-up'
+        self.older = 0
+        self.clock_resets = 0
+        self._last = None
+        self._older_run = 0
 
     def add(self, terms, sample, qd):
         """Feed one accepted sample with efforts (the hot path: in-place sums only).
@@ -107,6 +115,17 @@ class PayloadFeed:
         """
         stamp = sample.header.stamp
         t = stamp.sec + 1e-9 * stamp.nanosec
+        # As the momentum observer: a stamp older than the last one fed is another clock's
+        # (two publishers on joint_states) and is skipped; stamps that keep going back are
+        # a reset clock, from which the estimator starts afresh.
+        if self._last is not None and t < self._last:
+            self._older_run += 1
+            if self._older_run < OLDER_LIMIT:
+                self.older += 1
+                return
+            self.clock_resets += 1
+        self._older_run = 0
+        self._last = t
         if self._count and not 0.0 <= t - self._t0 < FEED_PERIOD:
             self._flush()
         # The raw inverse-dynamics residual, not the sample's tau_ext: that one may be
@@ -162,6 +181,10 @@ class PayloadFeed:
         self._count = 0
         self.received = 0
         self.restarted = why
+        self.older = 0
+        self.clock_resets = 0
+        self._last = None
+        self._older_run = 0
         return forgotten
 
     def configure(self, params, previous):
@@ -250,6 +273,7 @@ class PayloadFeature:
             return False, 'no model loaded yet (waiting for the robot_description topic)'
         feed = served.payload_feed
         received, since, stamps = feed.received, feed.restarted, feed.stamps
+        older, resets = feed.older, feed.clock_resets
         result = feed.estimate()
         feed.reset('after the last estimate')
         restart = 'The estimator restarted: the next estimate uses the samples from now on.'
@@ -265,6 +289,11 @@ class PayloadFeature:
                 if received > 1 and last <= first:
                     what += (f', but their header stamps do not advance ({last:.9g} s): '
                              'the estimate judges stillness and poses over stamp time')
+            if older or resets:
+                what += (f'; {older} more were skipped and the estimator restarted {resets} '
+                         'times because their stamps went back (two publishers on '
+                         'joint_states with their own clocks, or a clock that was reset?): '
+                         'the estimate needs one stream of increasing stamps')
             return False, f'{result.message}. {what}. {restart}'
         payload = result.payload
         model = served.model

@@ -22,6 +22,8 @@
   joint (checked against numpy means of the same samples), and nothing else.
 """
 
+import copy
+import re
 from unittest import mock
 
 import numpy as np
@@ -34,6 +36,9 @@ from test_hot_path import state
 from manip_dynamics.core.limits import effort_limits
 from manip_dynamics.core.limits import payload_capacity
 from manip_dynamics.node.payload_feature import FEED_PERIOD
+from payload_poses import messages
+from payload_poses import PayloadArm
+from payload_poses import SIX_POSES
 
 CAPACITY = '~/payload_capacity'
 
@@ -149,3 +154,32 @@ def test_estimator_gets_10_ms_averages_of_full_effort_samples(context):  # noqa:
                                            atol=1e-12)
     finally:
         harness.close()
+
+
+def test_a_second_clock_on_joint_states_is_skipped_and_named(context):  # noqa: F811
+    """Two publishers 50 ms apart: the older clock's samples are skipped, so the payload is
+    still estimated from the other; a refusal names the skipped samples and their cause."""
+    arm = PayloadArm(1.2, [0.02, -0.01, 0.08], [0.0] * 6, seed=4)
+    samples = list(arm.tour(SIX_POSES, hold=1.5, move=0.6, rate=200.0))
+    for count, succeeds in ((len(samples), True), (40, False)):
+        harness = Harness(context, subscribed=False, friction__viscous=[0.0] * 7,
+                          friction__coulomb=[0.0] * 7)
+        try:
+            for msg in messages(samples[:count]):
+                harness.sample(msg)
+                second = copy.deepcopy(msg)
+                t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec - 0.05
+                second.header.stamp.sec, second.header.stamp.nanosec = \
+                    divmod(int(round(t * 1e9)), 10 ** 9)
+                harness.sample(second)
+            success, message = harness.node.payload.estimate()
+        finally:
+            harness.close()
+        if succeeds:
+            assert success, message
+            mass = float(re.search(r'mass ([0-9.]+) kg', message).group(1))
+            assert abs(mass - 1.2) < 0.01, message
+        else:
+            assert not success, message
+            assert '40 more were skipped and the estimator restarted 0 times because their ' \
+                'stamps went back (two publishers on joint_states' in message, message
