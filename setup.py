@@ -51,6 +51,8 @@ setup(
             'dynamics_live_view = manip_dynamics.demo.live_view:main',
             'dynamics_record = manip_dynamics.demo.recorder:main',
             'dynamics_demo = manip_dynamics.demo.launcher:main',
+            'dynamics_identify = manip_dynamics.tools.entry:identify',
+            'dynamics_excitation = manip_dynamics.tools.entry:excitation',
         ],
     },
 )

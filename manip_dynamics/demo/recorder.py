@@ -39,6 +39,9 @@ taken). Samples lacking a topic, or whose pair is not found within
 and counted. Example::
 
     dynamics_record --duration 5 --output panda.npz && dynamics_plot --from-recording panda.npz
+
+With ``--bag DIR`` it records the raw JointState stream of ``--topic`` into a rosbag2
+instead, for dynamics_identify (:mod:`manip_dynamics.demo.bag_record`).
 """
 
 import argparse
@@ -233,6 +236,10 @@ def parse_args(argv):
                         help='seconds to wait for the first ~/torques (default 30)')
     parser.add_argument('--output', '-o', default='recording.npz',
                         help='.npz file to write (default recording.npz)')
+    parser.add_argument('--bag', metavar='DIR', help='record the raw JointState stream of '
+                        '--topic into this new rosbag2 directory (mcap) instead')
+    parser.add_argument('--topic', default='/joint_states',
+                        help='with --bag: the JointState topic (default /joint_states)')
     args = parser.parse_args(argv)
     if not (args.duration > 0.0 and args.timeout > 0.0):
         parser.error('--duration and --timeout must be > 0')
@@ -245,6 +252,9 @@ def main(args=None):
 
 
 def _run(argv, options):
+    if options.bag:
+        from manip_dynamics.demo import bag_record
+        return bag_record.run(argv, options)
     rclpy.init(args=argv)
     node = None
     try:
