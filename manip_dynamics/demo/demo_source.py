@@ -43,6 +43,14 @@ newtons down at the end effector in the middle of each off phase; see
 state, just before it, stamped the same, so that the node applies to each state the
 wrench its effort includes.
 
+With ``--trajectory FILE`` (a trajectory_msgs/JointTrajectory in YAML, as
+``dynamics_excitation`` writes it) the joints play that trajectory instead, from the
+moment a subscriber to ``joint_states`` is matched, and hold its last point after it.
+With ``--simulated-arm SEED`` and ``--config`` the efforts are those of an arm that
+differs from the config's (:mod:`manip_dynamics.demo.simulated_arm`: other inertials,
+unknown friction) and q, qd and the efforts carry sensor noise: what ``make identify``
+records and identifies.
+
 With ``--reference-acceleration`` it also publishes the trajectory's analytic
 qdd on ``<node>/reference_acceleration`` (trajectory_msgs/JointTrajectory,
 one point whose ``accelerations`` are qdd, ``joint_names`` the joints), each
@@ -73,6 +81,7 @@ from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.demo.plant import DEFAULT_PUSH
 from manip_dynamics.demo.plant import DemoEfforts
+from manip_dynamics.identification.excitation import read_trajectory
 from manip_dynamics.node.params_files import namespace_of
 from manip_dynamics.node.params_files import node_fqn
 from manip_dynamics.node.runtime import run_node
@@ -114,11 +123,15 @@ class DemoJointStates(Node):
     """
 
     def __init__(self, model, rate=500.0, node='dynamics_node', wrench=SAMPLE_WRENCH,
-                 wrench_on=2.0, wrench_off=2.0, reference=False, efforts=None, **kwargs):
+                 wrench_on=2.0, wrench_off=2.0, reference=False, efforts=None,
+                 trajectory=None, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         #: The :class:`~manip_dynamics.demo.plant.DemoEfforts` filling ``effort``, or None.
         self.efforts = efforts
-        self._trajectory = SinusoidTrajectory.from_model(model)
+        # A given trajectory (an excitation) starts once someone listens, so that a
+        # recorder gets all of it.
+        self._wait_for_listener = trajectory is not None
+        self._trajectory = trajectory or SinusoidTrajectory.from_model(model)
         self._msg = JointState()
         self._msg.name = list(model.joint_names)
         self._states = self.create_publisher(JointState, 'joint_states', QOS)
@@ -168,6 +181,11 @@ class DemoJointStates(Node):
 
     def _on_timer(self):
         now = self.get_clock().now().nanoseconds
+        if self._wait_for_listener:
+            if self._states.get_subscription_count() == 0:
+                self._start_ns = now
+                return
+            self._wait_for_listener = False
         if self.efforts is not None and self._wrenches is not None and \
                 self._wrenches.get_subscription_count() == 0:
             # Efforts include the announced wrench: a node that has not subscribed to it
@@ -196,8 +214,6 @@ class DemoJointStates(Node):
             self._references.publish(reference)
         msg = self._msg
         msg.header.stamp = sample_stamp
-        msg.position = array('d', q.tobytes())
-        msg.velocity = array('d', qd.tobytes())
         if self.efforts is not None:
             t = offset * 1e-9
             h = None
@@ -207,7 +223,10 @@ class DemoJointStates(Node):
                 # With every state, just before it (as the reference): the node applies
                 # the latest wrench, so each state meets the wrench its effort includes.
                 self._publish_wrench(self._h if on else np.zeros(6), sample_stamp)
-            msg.effort = array('d', self.efforts.effort(t, q, qd, qdd, h).tobytes())
+            q, qd, tau = self.efforts.measure(q, qd, self.efforts.effort(t, q, qd, qdd, h))
+            msg.effort = array('d', np.asarray(tau, dtype=float).tobytes())
+        msg.position = array('d', np.asarray(q, dtype=float).tobytes())
+        msg.velocity = array('d', np.asarray(qd, dtype=float).tobytes())
         self._states.publish(msg)
 
     def _check_rate(self):
@@ -260,6 +279,12 @@ def parse_args(argv):
                         help="dynamics_node's parameter file: serve its model and publish "
                         'the efforts such an arm would measure (see above); repeat it for '
                         'several files, applied in order as the node applies them')
+    parser.add_argument('--trajectory', metavar='FILE', help='play this '
+                        'trajectory_msgs/JointTrajectory YAML (as dynamics_excitation writes) '
+                        'once a subscriber listens, then hold its last point')
+    parser.add_argument('--simulated-arm', type=int, metavar='SEED', help='with --config: '
+                        'the efforts (and noisy q, qd) of a simulated arm whose inertials '
+                        'and friction differ from the config (make identify)')
     parser.add_argument('--push', type=float, default=DEFAULT_PUSH,
                         help='with --config: force of the unannounced push [N] (default '
                         f'{DEFAULT_PUSH:g}; 0: none)')
@@ -271,6 +296,8 @@ def parse_args(argv):
         parser.error('--wrench-on and --wrench-off must be >= 0')
     if args.push < 0.0:
         parser.error('--push must be >= 0')
+    if args.simulated_arm is not None and not args.config:
+        parser.error('--simulated-arm needs --config')
     return args
 
 
@@ -283,7 +310,8 @@ def load_efforts(args, argv=()):
     if not args.config:
         return None
     fqn = node_fqn(namespace_of(argv), args.node)
-    return DemoEfforts(args.config, args.push, args.wrench_on, args.wrench_off, fqn)
+    return DemoEfforts(args.config, args.push, args.wrench_on, args.wrench_off, fqn,
+                       args.simulated_arm)
 
 
 def load_model(args):
@@ -303,18 +331,21 @@ def _start(argv, options):
     try:
         efforts = load_efforts(options, argv)
         model = efforts.model if efforts is not None else load_model(options)
+        trajectory = None
+        if options.trajectory:
+            trajectory = read_trajectory(options.trajectory, model.joint_names)
     except (DynamicsError, OSError) as err:
         print(f'demo_joint_states: {err}', file=sys.stderr)
         return 2
-    return _run(argv, model, options, efforts)
+    return _run(argv, model, options, efforts, trajectory)
 
 
-def _run(argv, model, options, efforts=None):
+def _run(argv, model, options, efforts=None, trajectory=None):
     def make():
         return DemoJointStates(model, options.rate, options.node,
                                None if options.no_wrench else options.wrench,
                                options.wrench_on, options.wrench_off,
-                               options.reference_acceleration, efforts)
+                               options.reference_acceleration, efforts, trajectory)
 
     def run(node, stopped):
         if options.duration is None:

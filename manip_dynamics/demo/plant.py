@@ -17,7 +17,9 @@
 :class:`DemoEfforts` builds the model a dynamics_node serves from the node's parameter
 file (source, joints, locked joints, end effector, armature, gravity, payload,
 friction) and returns, for a sample of the demo trajectory, the torques the motors
-of such an arm would measure:
+of such an arm would measure (with ``simulated``, those of an arm that differs from the
+file's, with sensor noise: :mod:`manip_dynamics.demo.simulated_arm`, the plant of
+``make identify``):
 
     tau_meas = B(q) qdd + C(q, qd) qd + F_v qd + F_s sign(qd) + g(q)
                + J^T(q) h_known + J^T(q) h_push
@@ -30,8 +32,11 @@ wrench's off phases. The node's external-torque estimate then shows the push (an
 nothing else), and ``~/contact`` rises with it when the config sets thresholds.
 """
 
+from typing import Optional
+
 import numpy as np
 
+from manip_dynamics.demo.simulated_arm import SimulatedArm
 from manip_dynamics.node.config import DEFAULT_FQN
 from manip_dynamics.node.config import load_config
 
@@ -62,16 +67,27 @@ class DemoEfforts:
         wrench_off: Seconds it is off [s].
         fqn: The name of the node the file configures (its sections are matched
             against it, as rcl matches them).
+        simulated: With a seed, the arm is not the file's model but the
+            :class:`~manip_dynamics.demo.simulated_arm.SimulatedArm` of that seed (other
+            inertials, unknown friction, sensor noise on every measured value).
 
     Raises:
         ConfigurationError: the file does not configure a model the demo can serve.
     """
 
     def __init__(self, config, push=DEFAULT_PUSH, wrench_on=2.0, wrench_off=2.0,
-                 fqn=DEFAULT_FQN):
-        loaded = load_config([config] if isinstance(config, str) else config, fqn)
-        self.model = loaded.model
-        self.friction = loaded.friction
+                 fqn=DEFAULT_FQN, simulated: Optional[int] = None):
+        files = [config] if isinstance(config, str) else list(config)
+        self.arm = None
+        if simulated is None:
+            loaded = load_config(files, fqn)
+            self.model = loaded.model
+            self.friction = loaded.friction
+        else:
+            self.arm = SimulatedArm(files, seed=simulated, fqn=fqn)
+            self.model = self.arm.model
+            self.friction = self.arm.friction
+            self._rng = np.random.default_rng([simulated, 11])
         self.push = float(push)
         self.cycle = (float(wrench_on), float(wrench_off))
         self._h_push = np.array([0.0, 0.0, -self.push, 0.0, 0.0, 0.0])
@@ -92,3 +108,9 @@ class DemoEfforts:
         if self.pushing(t):
             tau = tau + self.model.jacobian(q).T @ self._h_push
         return tau
+
+    def measure(self, q, qd, tau):
+        """Return (q, qd, tau) as the arm's sensors report them (noisy for a simulated arm)."""
+        if self.arm is None:
+            return q, qd, tau
+        return self.arm.measure(q, qd, tau, self._rng)

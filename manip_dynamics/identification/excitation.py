@@ -422,13 +422,11 @@ class PlayedTrajectory:
     def __init__(self, joint_names: Sequence[str], times: np.ndarray, positions: np.ndarray,
                  velocities: np.ndarray, accelerations: np.ndarray):
         self.joint_names = tuple(joint_names)
-        self.duration = float(times[-1])
+        self.duration = float(times[-1] - times[0])
         values = np.stack([positions, velocities, accelerations], axis=1)
-        self._q = scipy.interpolate.BPoly.from_derivatives(times, values, extrapolate=False)
+        self._q = scipy.interpolate.BPoly.from_derivatives(times - times[0], values)
         self._qd = self._q.derivative(1)
         self._qdd = self._q.derivative(2)
-        self._start = positions[0]
-        self._end = positions[-1]
 
     @property
     def n(self) -> int:
@@ -436,26 +434,37 @@ class PlayedTrajectory:
         return len(self.joint_names)
 
     def sample(self, t) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return (q, qd, qdd) at time t [s] (before 0: the first point, after: the last)."""
-        t = float(t)
-        if t <= 0.0:
-            return self._start.copy(), np.zeros(self.n), np.zeros(self.n)
-        if t >= self.duration:
-            return self._end.copy(), np.zeros(self.n), np.zeros(self.n)
-        return self._q(t), self._qd(t), self._qdd(t)
+        """Return (q, qd, qdd) at times t [s] (a number: arrays n; N times: N x n).
+
+        Before the first point the arm rests at it, after the last at the last.
+        """
+        t = np.asarray(t, dtype=float)
+        clipped = np.clip(t, 0.0, self.duration)
+        q = self._q(clipped)
+        moving = ((t > 0.0) & (t < self.duration))[..., None]
+        return q, np.where(moving, self._qd(clipped), 0.0), np.where(moving,
+                                                                     self._qdd(clipped), 0.0)
 
 
-def read_trajectory(path: str) -> PlayedTrajectory:
+def read_trajectory(path: str, joints: Optional[Sequence[str]] = None) -> PlayedTrajectory:
     """Read a JointTrajectory YAML file (as :func:`trajectory_yaml` writes it).
 
-    Points need positions; missing velocities or accelerations count as zeros.
+    Points need positions; missing velocities or accelerations count as zeros. Times
+    count from the first point.
+
+    Args:
+        path: The file.
+        joints: The joints to play, in this order (default: the file's); the file may
+            name others, which are dropped.
 
     Raises:
-        IdentificationError: not such a file, or points that do not fit the joints.
+        IdentificationError: not such a file, points that do not fit the joints, or
+            ``joints`` the file does not name.
     """
     try:
         with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
+            # libyaml's loader when PyYAML has it: a long trajectory loads ten times faster.
+            data = yaml.load(stream, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
     except (OSError, yaml.YAMLError) as err:
         raise IdentificationError(f'trajectory {path}: cannot be read ({err})') from None
     try:
@@ -478,4 +487,12 @@ def read_trajectory(path: str) -> PlayedTrajectory:
                                                       for a in arrays[1:]):
         raise IdentificationError(f'trajectory {path}: needs at least two points with '
                                   f'increasing times and {n} values each')
+    if joints is not None:
+        missing = [j for j in joints if j not in names]
+        if missing:
+            raise IdentificationError(f'trajectory {path}: no values for joints {missing} '
+                                      f'(it names {names})')
+        columns = [names.index(j) for j in joints]
+        arrays[1:] = [a[:, columns] for a in arrays[1:]]
+        names = list(joints)
     return PlayedTrajectory(names, *arrays)

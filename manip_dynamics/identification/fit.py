@@ -26,7 +26,9 @@ a p x p matrix per joint whatever the length of the recording. From these alone:
    models differ in noise count by their own noise; Gautier & Poignet, "Extended Kalman
    filtering and weighted least squares dynamic identification of robot", 2001):
    theta = A_w^-1 b_w, A_w = sum A_j / s_j^2, b_w = sum b_j / s_j^2, with covariance
-   A_w^-1 times the reduced chi-square of the weighted residual.
+   A_w^-1 times the reduced chi-square of the weighted residual; s_j is taken again
+   from the weighted fit's residual, :data:`REWEIGHTING` times (the first pass
+   overstates a precise joint's noise with the noisy joints' parameter error).
 
 The condition number is that of the weighted base regressor with its columns scaled to
 unit norm: it does not depend on the units of the parameters, and it is large when
@@ -43,6 +45,11 @@ import numpy as np
 import scipy.linalg
 
 from manip_dynamics.identification.errors import IdentificationError
+
+#: Smallest residual standard deviation of a joint, relative to its RMS torque.
+RELATIVE_FLOOR = 1e-6
+#: Weighted passes after the ordinary least squares.
+REWEIGHTING = 3
 
 
 class NormalEquations:
@@ -184,14 +191,17 @@ def weighted_least_squares(equations: NormalEquations, max_condition: float,
             f'above the limit {max_condition:.3g} (least determined: '
             f'{least_determined(weakest, names)}); record a richer motion, e.g. with '
             'dynamics_excitation')
-    theta0 = _solve(A, equations.b.sum(axis=0))
+    theta = _solve(A, equations.b.sum(axis=0))
     dof = np.maximum(rows - p * rows / max(int(rows.sum()), 1), 1.0)
-    variance = equations.residual_squares(theta0) / dof
-    floor = 1e-12 * max(float(variance.max()), 1e-30)
-    weights = 1.0 / np.maximum(variance, floor)
-    A_w = np.einsum('j,jpq->pq', weights, equations.A)
-    b_w = weights @ equations.b
-    theta = _solve(A_w, b_w)
+    # A residual below 1e-6 of the joint's RMS torque is rounding (|y|^2 - 2 theta b +
+    # theta A theta cancels): exact data are then weighted by their torque scale.
+    floor = np.maximum(RELATIVE_FLOOR ** 2 * equations.yy / np.maximum(rows, 1), 1e-300)
+    for _ in range(REWEIGHTING):
+        variance = equations.residual_squares(theta) / dof
+        weights = 1.0 / np.maximum(variance, floor)
+        A_w = np.einsum('j,jpq->pq', weights, equations.A)
+        b_w = weights @ equations.b
+        theta = _solve(A_w, b_w)
     chi2 = float(weights @ equations.residual_squares(theta)) / max(int(rows.sum()) - p, 1)
     scale, S = _scaled(A_w)
     covariance = scipy.linalg.inv(S) * scale[:, None] * scale[None, :] * chi2

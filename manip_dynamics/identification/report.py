@@ -238,7 +238,11 @@ def figure(identification: Identification, path: str) -> None:
     n = len(names)
     columns = 2 if n > 3 else 1
     rows = -(-(n + 1) // columns)
-    fig = Figure(figsize=(7.0 * columns, 1.9 * rows + 0.9), dpi=100, layout='constrained')
+    height = 1.9 * rows + 0.9
+    # Fixed margins: a constrained layout costs seconds for these many axes.
+    fig = Figure(figsize=(7.0 * columns, height), dpi=100)
+    fig.subplots_adjust(left=0.07, right=0.99, top=1.0 - 0.45 / height,
+                        bottom=0.75 / height, hspace=0.45, wspace=0.18)
     FigureCanvasAgg(fig)
     axes = fig.subplots(rows, columns, squeeze=False).reshape(-1)
     styles = (('nominal', 'tab:orange', '--'), ('identified', 'tab:blue', '-'))
@@ -265,7 +269,7 @@ def figure(identification: Identification, path: str) -> None:
     for ax in axes[n + 1:]:
         ax.set_visible(False)
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc='outside lower center', ncols=3, fontsize=8)
+    fig.legend(handles, labels, loc='lower center', ncols=3, fontsize=8)
     fig.suptitle(f'Held-out torques ({ev.source}): error nominal '
                  f'{100 * ev.error("nominal"):.3g} %, identified '
                  f'{100 * ev.error("identified"):.3g} %', fontsize=10)
