@@ -60,10 +60,10 @@ def motion(config=PANDA, seed=3, period=10.0, periods=3):
     return excitation.fit_limits(trajectory, limits)
 
 
-def bag(path, seed=1, duration=30.0, rate=500.0, noise=True, **options):
+def bag(path, seed=1, duration=30.0, rate=500.0, noise=True, motion_seed=3, **options):
     """Write the simulated arm's bag along :func:`motion`; return its path."""
-    write_bag(arm(seed, noise=noise), motion(), str(path), rate, duration, seed=seed + 50,
-              **options)
+    write_bag(arm(seed, noise=noise), motion(seed=motion_seed), str(path), rate, duration,
+              seed=seed + 50 + motion_seed, **options)
     return str(path)
 
 

@@ -94,8 +94,8 @@ def parse_args(argv: List[str]) -> argparse.Namespace:
     return args
 
 
-def _prepare(out: str) -> str:
-    """Check OUT can be written; return the temporary directory beside it."""
+def check_output_dir(out: str) -> None:
+    """Refuse an OUT that is a file or holds files other than an earlier result's."""
     out = os.path.abspath(out)
     if os.path.exists(out):
         if not os.path.isdir(out):
@@ -105,7 +105,12 @@ def _prepare(out: str) -> str:
             raise IdentificationError(
                 f'--output-dir {out} holds other files ({", ".join(foreign[:3])}); give a new '
                 'or an earlier output directory')
-    parent = os.path.dirname(out)
+
+
+def _prepare(out: str) -> str:
+    """Check OUT can be written; return the temporary directory beside it."""
+    check_output_dir(out)
+    parent = os.path.dirname(os.path.abspath(out))
     try:
         os.makedirs(parent, exist_ok=True)
         return tempfile.mkdtemp(prefix=f'.{os.path.basename(out)}.', dir=parent)
@@ -172,6 +177,7 @@ def summary(identification: pipeline.Identification) -> str:
 def run(args: argparse.Namespace, command: str) -> int:
     """Identify and write OUT; return the exit code."""
     start = time.monotonic()
+    check_output_dir(args.output_dir)
     try:
         config = load_config(args.params_file, args.node)
     except DynamicsError as err:
