@@ -6,6 +6,8 @@
 #   make plot             write dynamics_$(ROBOT).png: tau split into its terms, and the energies
 #   make test             the whole test suite
 #   make terms            print the dynamic terms of $(ROBOT) at a sample state
+#   make identify         identification with no robot: excite, record and identify a simulated
+#                         arm whose dynamics differ from config/$(ROBOT).yaml (~2 min; identify_$(ROBOT)/)
 #   make bench            benchmarks, ~6 min: writes BENCHMARKS.md (BENCH_ARGS=--quick: ~2 min)
 #   make docs             regenerate the parameter table and config/reference.yaml from the schema
 
@@ -21,7 +23,7 @@ PYTEST_ARGS ?=
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export RCUTILS_COLORIZED_OUTPUT ?= 0
 
-.PHONY: venv run node plot test terms lint docs clean
+.PHONY: venv run node plot test terms lint docs clean identify
 
 venv: $(STAMP)
 
@@ -45,6 +47,9 @@ plot: $(STAMP)
 terms: $(STAMP)
 	$(BIN)/dynamics_terms --robot $(ROBOT)
 
+identify: $(STAMP)
+	$(BIN)/python -m manip_dynamics.demo.identify_loop --config $(CONFIG) --output-dir identify_$(ROBOT)
+
 test: $(STAMP)
 	$(BIN)/python -m pytest test $(PYTEST_ARGS)
 
@@ -62,4 +67,4 @@ lint: $(STAMP)
 	$(BIN)/python -m pytest test/test_flake8.py test/test_pep257.py test/test_copyright.py test/test_xmllint.py
 
 clean:
-	rm -rf $(VENV) build install log .pytest_cache dynamics_*.png
+	rm -rf $(VENV) build install log .pytest_cache dynamics_*.png identify_*

@@ -168,8 +168,15 @@ class DemoJointStates(Node):
         if self._references is not None:
             text += f'; qdd on {self._references.topic_name}'
         if efforts is not None:
-            text += (f'; efforts of the model with friction, and an unannounced push of '
-                     f'{efforts.push:g} N down at {model.end_effector_frame} mid-off-phase')
+            arm = efforts.arm
+            text += ('; efforts of the model with friction' if arm is None else
+                     f'; efforts of simulated arm {arm.seed} (inertials and friction unlike '
+                     'the config, sensor noise on q, qd and efforts)')
+            if efforts.push > 0.0:
+                text += (f', and an unannounced push of {efforts.push:g} N down at '
+                         f'{model.end_effector_frame} mid-off-phase')
+        if trajectory is not None:
+            text += f'; playing {trajectory.duration:g} s of trajectory once a subscriber listens'
         self.get_logger().info(
             f'publishing {model.n} joints of {model.source} on {self._states.topic_name} at '
             f'{self._rate:g} Hz; {text}')
