@@ -14,14 +14,17 @@
 
 """Full rigid-body dynamic model of a serial manipulator, served to controllers.
 
-The package has four parts (the README's "Code map" says where to add things):
+The package has five parts (the README's "Code map" says where to add things):
 
 * :mod:`manip_dynamics.core`: the maths, free of ROS (numpy and Pinocchio only):
   the terms of tau = B(q) qdd + C(q, qd) qd + F_v qd + F_s sign(qd) + g(q) + J(q)^T h_e,
   model loading, friction, the wrench convention, the payload, estimates, errors.
 * :mod:`manip_dynamics.node`: ``dynamics_node``, the ROS 2 node serving the core,
   split by responsibility (parameters, model, inputs, outputs, serving, diagnostics).
-* :mod:`manip_dynamics.tools`: offline tools (plots, a terms report, the demo trajectory).
+* :mod:`manip_dynamics.tools`: offline tools (plots, a terms report, the demo trajectory,
+  dynamics_identify and dynamics_excitation).
+* :mod:`manip_dynamics.identification`: the arm's own dynamic parameters from a bag, free
+  of ROS.
 * :mod:`manip_dynamics.demo`: ROS demo tools (a joint-state source, a live view, a
   recorder, a launcher).
 """

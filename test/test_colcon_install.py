@@ -60,7 +60,8 @@ from ros_harness import Probe
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGE = 'manip_dynamics'
 SCRIPTS = ('dynamics_node', 'dynamics_terms', 'dynamics_plot', 'demo_joint_states',
-           'dynamics_live_view', 'dynamics_record', 'dynamics_demo')
+           'dynamics_live_view', 'dynamics_record', 'dynamics_demo', 'dynamics_identify',
+           'dynamics_excitation')
 RESOLVE = ('import manip_dynamics.node.dynamics_node as m\n'
            'from ament_index_python.packages import get_package_prefix\n'
            "print(get_package_prefix('manip_dynamics'))\n"
@@ -167,6 +168,8 @@ def test_install_layout(built):
     assert launch_files == ['demo.launch.py', 'dynamics.launch.py'] and installed == launch_files
     assert glob.glob(str(prefix / 'lib' / 'python3*' / 'site-packages' / PACKAGE / 'demo'
                          / 'launcher.py')), 'the demo subpackage is not installed'
+    assert glob.glob(str(prefix / 'lib' / 'python3*' / 'site-packages' / PACKAGE
+                         / 'identification' / 'pipeline.py')), 'identification is not installed'
 
 
 def test_installed_tools_find_the_share_directory(built):

@@ -28,4 +28,10 @@ These are ROS tools: they may import rclpy, which the maths core in
   outputs over some seconds, into an .npz for ``dynamics_plot``.
 * :mod:`~manip_dynamics.demo.launcher` (``dynamics_demo``): the node and the
   first two tools together, stopped as one by Ctrl-C (``make run``).
+* :mod:`~manip_dynamics.demo.bag_record` (``dynamics_record --bag``): a topic's raw
+  JointState stream into a rosbag2, for dynamics_identify.
+* :mod:`~manip_dynamics.demo.identify_loop` (``make identify``): excite, record and
+  identify a simulated arm (:mod:`~manip_dynamics.demo.simulated_arm`, ROS-free: the
+  configuration's arm with other inertials and friction, the identification tests'
+  plant too).
 """

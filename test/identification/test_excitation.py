@@ -76,9 +76,9 @@ def test_trajectory_file_round_trip(tmp_path):
     trajectory = motion()
     joints = [f'panda_joint{i}' for i in range(1, 8)]
     path = tmp_path / 'excitation.yaml'
-    path.write_text(excitation.trajectory_yaml(joints, trajectory, 20.0, 'a comment'))
+    path.write_text(excitation.trajectory_yaml(joints, trajectory, 10.0, 'a comment'))
     data = yaml.safe_load(path.read_text())
-    assert data['joint_names'] == joints and len(data['points']) == 601
+    assert data['joint_names'] == joints and len(data['points']) == 301
     played = excitation.read_trajectory(str(path), joints[::-1])
     t = np.linspace(0.0, trajectory.duration, 777)
     for got, want, atol in zip(played.sample(t), trajectory.sample(t), (1e-6, 1e-4, 1e-2)):
