@@ -123,7 +123,7 @@ def run(quick: bool = False) -> dict:
 
 
 def rows(results: dict) -> list:
-    """Return the printable rows (one per bag, then the anchor)."""
+    """Return one printable line per bag, then the anchor's."""
     out = []
     for row in results['rows']:
         out.append(f"{row['bag']:16s} {row['messages']:7d} msgs  {row['seconds']:6.2f} s "
