@@ -35,6 +35,7 @@ import yaml
 
 from manip_dynamics.identification.errors import IdentificationError
 from manip_dynamics.identification.pipeline import Identification
+from manip_dynamics.identification.urdf_writer import at_com
 from manip_dynamics.identification.urdf_writer import write_identified_urdf
 from manip_dynamics.node.config import load_config
 from manip_dynamics.node.schema import Schema
@@ -141,8 +142,6 @@ def served_check(identification: Identification, yaml_path: str,
 
 def changes(identification: Identification) -> List[dict]:
     """Return per body: nominal and identified mass, CoM and principal moments at the CoM."""
-    from manip_dynamics.identification.urdf_writer import at_com
-
     n = identification.regressor.n
     out = []
     for i in range(n):

@@ -35,6 +35,7 @@ import numpy as np
 
 from manip_dynamics.identification.output import changes
 from manip_dynamics.identification.pipeline import Identification
+from manip_dynamics.identification.pipeline import rows_used
 from manip_dynamics.identification.urdf_writer import bodies
 
 MODELS = ('nominal', 'identified')
@@ -98,6 +99,8 @@ def data_section(identification: Identification) -> List[str]:
     bag = rec.bag
     skipped = ', '.join(f'{count} {why}' for why, count in bag.skipped.items()) or 'none'
     rate_out = samples.rate / samples.decimation
+    used = rows_used(identification.train, identification.options.min_velocity)
+    left_out = 1.0 - float(used.mean()) if used.size else 0.0
     lines = [
         '## Data', '',
         f'- Bag: `{bag.path}` ({bag.storage}), topic `{bag.topic}`: {bag.messages} messages; '
@@ -115,7 +118,10 @@ def data_section(identification: Identification) -> List[str]:
         + ('velocity' if samples.velocity_measured else 'position (the bag has no velocities)')
         + f'; decimated to {rate_out:g} Hz.',
         f'- Fitted: {identification.train.count} samples; held out: '
-        f'{identification.held_out.count}.', '']
+        f'{identification.held_out.count}. Rows of a joint slower than '
+        f'{identification.options.min_velocity:g} rad/s are left out of the fit and the '
+        'error figures (the measured velocity does not tell the direction of Coulomb '
+        f'friction there): {100 * left_out:.1f} % of the fitted rows.', '']
     if bag.time_base != 'header stamp':
         lines.insert(2, '**Warning: the header stamps are zero; the record time is the time '
                      'base.**')

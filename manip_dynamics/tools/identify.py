@@ -83,12 +83,17 @@ def parse_args(argv: List[str]) -> argparse.Namespace:
                         help='low-pass cutoff [Hz] (default %(default)g)')
     parser.add_argument('--fit-rate', type=float, default=FilterSettings.fit_rate,
                         help='rate of the decimated samples [Hz] (default %(default)g)')
+    parser.add_argument('--min-velocity', type=float, default=pipeline.MIN_VELOCITY,
+                        help='leave out rows of a joint slower than this [rad/s] (default '
+                        '%(default)g)')
     parser.add_argument('--max-condition', type=float, default=pipeline.MAX_CONDITION,
                         help='refuse data whose condition number is larger (default '
                         '%(default)g)')
     args = parser.parse_args(argv)
-    if not (args.cutoff > 0.0 and args.fit_rate > 0.0 and args.max_condition > 1.0):
-        parser.error('--cutoff and --fit-rate must be > 0, --max-condition > 1')
+    if not (args.cutoff > 0.0 and args.fit_rate > 0.0 and args.max_condition > 1.0
+            and args.min_velocity >= 0.0):
+        parser.error('--cutoff and --fit-rate must be > 0, --max-condition > 1, '
+                     '--min-velocity >= 0')
     if args.start is not None and args.end is not None and not args.end > args.start:
         parser.error('--end must be after --start')
     return args
@@ -185,8 +190,11 @@ def run(args: argparse.Namespace, command: str) -> int:
     options = pipeline.Options(
         topic=args.topic, start=args.start, end=args.end, validate=args.validate,
         settings=FilterSettings(cutoff=args.cutoff, fit_rate=args.fit_rate),
-        max_condition=args.max_condition)
+        max_condition=args.max_condition, min_velocity=args.min_velocity)
     identification = pipeline.identify(config, args.bag, options)
+    if identification.recording.bag.time_base != 'header stamp':
+        print(f'{PROG}: warning: the header stamps of {args.topic} are zero; the record time '
+              'is the time base', file=sys.stderr)
     files = [f.path for f in config.files]
     inputs = {path: sha256([path]) for path in files}
     inputs[args.bag] = sha256(identification.recording.bag.files)
