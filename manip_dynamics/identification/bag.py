@@ -29,6 +29,12 @@ names the model does not serve (fingers) are ignored. The time base is the heade
 when stamps are zero the record time is used instead (:attr:`JointStateBag.time_base`).
 Samples whose message lacks a joint, an effort or a velocity the others have, or holds
 a NaN, are skipped and counted (:attr:`JointStateBag.skipped`).
+
+Deserializing every message costs about 30 µs in Python, most of a long bag's reading.
+Messages of one shape (the same frame_id, names and array sizes: one driver's stream)
+hold their numbers at the same byte offsets; once rosbags has deserialized one and
+reading it at those offsets gave exactly rosbags' values, the following messages of
+that shape are read at them, many at a time (:class:`_Layout`).
 """
 
 import contextlib
@@ -181,64 +187,118 @@ class JointStateBag:
         """
         n = len(self.joints)
         index: Dict[tuple, Optional[np.ndarray]] = {}
-        t0: Optional[int] = None
         first_names: Optional[tuple] = None
         buffers = [np.empty(block, dtype=np.int64)] + [np.empty((block, n)) for _ in range(3)]
         k = 0
+        layouts: Dict[int, List[_Layout]] = {}
+        fast: List[bytes] = []
+        fast_ns: List[int] = []
+        fast_layout: Optional[_Layout] = None
+        self._t0: Optional[int] = None
         with self._reader() as reader:
             connections = [c for c in reader.connections if c.topic == self.topic]
             try:
                 for connection, record_ns, raw in reader.messages(connections=connections):
+                    layout = _match(layouts, raw)
+                    if layout is not None and layout is not fast_layout and fast:
+                        k = self._unpack(fast_layout, fast, fast_ns, buffers, k)
+                        fast, fast_ns = [], []
+                    if layout is not None:
+                        fast_layout = layout
+                        fast.append(raw)
+                        fast_ns.append(record_ns)
+                        if k + len(fast) == block:
+                            k = self._unpack(layout, fast, fast_ns, buffers, k)
+                            fast, fast_ns = [], []
+                            yield from self._emit(buffers, k)
+                            k = 0
+                        continue
+                    if fast:
+                        k = self._unpack(fast_layout, fast, fast_ns, buffers, k)
+                        fast, fast_ns = [], []
+                        if k == block:
+                            yield from self._emit(buffers, k)
+                            k = 0
                     msg: Any = reader.deserialize(raw, connection.msgtype)
                     names = tuple(msg.name)
                     if names not in index:
                         index[names] = self._index(names)
                         if first_names is None:
                             first_names = names
-                    columns = index[names]
-                    if columns is None:
-                        self._skip('joints missing')
-                        continue
-                    size = len(names)
-                    position, velocity, effort = msg.position, msg.velocity, msg.effort
-                    if len(position) != size or len(effort) not in (0, size) or \
-                            len(velocity) not in (0, size):
-                        self._skip('array lengths differ from the names')
-                        continue
-                    if len(effort) == 0:
-                        self._skip('no effort')
-                        continue
-                    if t0 is None:
-                        self.velocity = len(velocity) == size
-                        self.names = names
-                        stamp = msg.header.stamp
-                        if stamp.sec == 0 and stamp.nanosec == 0:
-                            self.time_base = 'record time'
-                    if (len(velocity) == size) != self.velocity:
-                        self._skip('velocity missing' if self.velocity else 'velocity added')
-                        continue
-                    if self.time_base == 'record time':
-                        now = int(record_ns)
-                    else:
-                        now = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-                    if t0 is None:
-                        t0 = now
-                    buffers[0][k] = now - t0
-                    buffers[1][k] = position[columns]
-                    buffers[3][k] = effort[columns]
-                    if self.velocity:
-                        buffers[2][k] = velocity[columns]
-                    k += 1
+                    if self._store(msg, index[names], record_ns, buffers, k):
+                        _learn(layouts, raw, msg, index[names], self.velocity)
+                        k += 1
                     if k == block:
                         yield from self._emit(buffers, k)
                         k = 0
+                if fast:
+                    k = self._unpack(fast_layout, fast, fast_ns, buffers, k)
             except (AnyReaderError, ReaderError, ValueError, KeyError, IndexError) as err:
                 raise IdentificationError(f'bag {self.path}: cannot read the messages of '
                                           f'{self.topic} ({err})') from None
         if k:
             yield from self._emit(buffers, k)
-        if t0 is None:
+        if self._t0 is None:
             self._nothing_usable(first_names)
+
+    def _time(self, sec: int, nanosec: int, record_ns: int) -> int:
+        now = int(record_ns) if self.time_base == 'record time' else \
+            int(sec) * 1_000_000_000 + int(nanosec)
+        if self._t0 is None:
+            self._t0 = now
+        return now - self._t0
+
+    def _store(self, msg: Any, columns: Optional[np.ndarray], record_ns: int, buffers: list,
+               k: int) -> bool:
+        """Check one deserialized message and write it at row k; say whether it was used."""
+        if columns is None:
+            self._skip('joints missing')
+            return False
+        size = len(msg.name)
+        position, velocity, effort = msg.position, msg.velocity, msg.effort
+        if len(position) != size or len(effort) not in (0, size) or \
+                len(velocity) not in (0, size):
+            self._skip('array lengths differ from the names')
+            return False
+        if len(effort) == 0:
+            self._skip('no effort')
+            return False
+        stamp = msg.header.stamp
+        if self._t0 is None:
+            self.velocity = len(velocity) == size
+            self.names = tuple(msg.name)
+            if stamp.sec == 0 and stamp.nanosec == 0:
+                self.time_base = 'record time'
+        if (len(velocity) == size) != self.velocity:
+            self._skip('velocity missing' if self.velocity else 'velocity added')
+            return False
+        buffers[0][k] = self._time(stamp.sec, stamp.nanosec, record_ns)
+        buffers[1][k] = position[columns]
+        buffers[3][k] = effort[columns]
+        if self.velocity:
+            buffers[2][k] = velocity[columns]
+        return True
+
+    def _unpack(self, layout: Optional['_Layout'], raws: List[bytes], record_ns: List[int],
+                buffers: list, k: int) -> int:
+        """Write messages of one layout at rows k, k + 1, ...; return the next row."""
+        assert layout is not None
+        count = len(raws)
+        data = np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(count, layout.length)
+        sec = data[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64)
+        nanosec = data[:, 8:12].copy().view('<u4')[:, 0].astype(np.int64)
+        if self.time_base == 'record time':
+            now = np.asarray(record_ns, dtype=np.int64)
+        else:
+            now = sec * 1_000_000_000 + nanosec
+        rows = slice(k, k + count)
+        buffers[0][rows] = now - (self._t0 or 0)  # a layout exists once t0 does
+        for buffer, offset in zip(buffers[1:], layout.offsets):
+            if offset is None:
+                continue
+            values = data[:, offset:offset + 8 * layout.size].copy().view('<f8')
+            buffer[rows] = values[:, layout.columns]
+        return k + count
 
     def _emit(self, buffers: list, k: int) -> Iterator[Block]:
         t = buffers[0][:k] * 1e-9
@@ -348,3 +408,102 @@ class BagWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class _Layout:
+    """Where the JointState messages of one shape hold their numbers.
+
+    Messages that have the same length, frame_id, names and array sizes hold their
+    stamps and arrays at the same byte offsets of the CDR data. A layout is learnt from
+    one message rosbags has deserialized, and used only if reading that message at
+    those offsets gives exactly what rosbags gave; the messages of a topic then need not
+    be deserialized one by one. Anything else is deserialized by rosbags.
+
+    Attributes:
+        length: The messages' length [bytes].
+        key: (start, end, bytes) ranges the messages must match (names, array sizes).
+        offsets: Byte offsets of position, velocity (None when empty) and effort.
+        size: Number of names (entries per array).
+        columns: The model's joints among them.
+    """
+
+    def __init__(self, length: int, key: tuple, offsets: tuple, size: int,
+                 columns: np.ndarray):
+        self.length = length
+        self.key = key
+        self.offsets = offsets
+        self.size = size
+        self.columns = columns
+
+    def matches(self, raw: bytes) -> bool:
+        """Say whether a message has this layout."""
+        for start, end, expected in self.key:
+            if raw[start:end] != expected:
+                return False
+        return True
+
+
+def _align(position: int, size: int) -> int:
+    """Return ``position`` (counted from the CDR data's start) aligned to ``size``."""
+    return position + (-position) % size
+
+
+def _cdr_layout(raw: bytes, msg: Any, columns: np.ndarray) -> Optional[_Layout]:
+    """Return the layout of a little-endian JointState's CDR data, if ``msg`` confirms it."""
+    if len(raw) < 16 or bytes(raw[:2]) != b'\x00\x01':
+        return None
+    base = 4  # the CDR data follow a 4-byte encapsulation header
+
+    def uint32(at: int) -> int:
+        return int(np.frombuffer(raw, '<u4', 1, base + at)[0])
+
+    position = 8  # the stamp: sec, nanosec
+    position = _align(position, 4)
+    position += 4 + uint32(position)  # frame_id
+    position = _align(position, 4)
+    names = uint32(position)
+    position += 4
+    for _ in range(names):
+        position = _align(position, 4)
+        position += 4 + uint32(position)
+    key = [(12, bytes(raw[12:base + position]))]
+    offsets = []
+    for values in (msg.position, msg.velocity, msg.effort):
+        position = _align(position, 4)
+        count = uint32(position)
+        key.append((base + position, bytes(raw[base + position:base + position + 4])))
+        position = _align(position + 4, 8) if count else position + 4
+        offsets.append(base + position if count else None)
+        if count != len(values):
+            return None
+        position += 8 * count
+    if base + position != len(raw) or names != len(msg.name):
+        return None
+    ranges = tuple((start, start + len(expected), expected) for start, expected in key)
+    layout = _Layout(len(raw), ranges, tuple(offsets), names, columns)
+    stamp = np.frombuffer(raw, '<i4', 1, 4)[0], np.frombuffer(raw, '<u4', 1, 8)[0]
+    if (int(stamp[0]), int(stamp[1])) != (msg.header.stamp.sec, msg.header.stamp.nanosec):
+        return None
+    for values, offset in zip((msg.position, msg.velocity, msg.effort), offsets):
+        if offset is not None and not np.array_equal(
+                np.frombuffer(raw, '<f8', names, offset), np.asarray(values), equal_nan=True):
+            return None
+    return layout
+
+
+def _learn(layouts: Dict[int, List[_Layout]], raw: bytes, msg: Any,
+           columns: Optional[np.ndarray], velocity: bool) -> None:
+    """Remember the layout of a message that was used (see :class:`_Layout`)."""
+    if columns is None or (len(msg.velocity) > 0) != velocity:
+        return
+    layout = _cdr_layout(raw, msg, columns)
+    if layout is not None and len(layouts.get(len(raw), ())) < 4:
+        layouts.setdefault(len(raw), []).append(layout)
+
+
+def _match(layouts: Dict[int, List[_Layout]], raw: bytes) -> Optional[_Layout]:
+    """Return the known layout of a message, or None."""
+    for layout in layouts.get(len(raw), ()):
+        if layout.matches(raw):
+            return layout
+    return None

@@ -121,3 +121,29 @@ def test_no_efforts_and_missing_joints(tmp_path):
     with pytest.raises(IdentificationError,
                        match=r"joints missing: the messages lack \['d'\].*name \['a', 'b', 'c'\]"):
         read(write(tmp_path / 'b'), joints=('a', 'b', 'c', 'd'))
+
+
+def test_shape_fast_path_equals_rosbags(tmp_path, monkeypatch):
+    """Messages read at a learnt layout equal rosbags' deserialization, shapes mixed."""
+    from manip_dynamics.identification import bag as module
+
+    path = tmp_path / 'mixed'
+    with BagWriter(str(path)) as writer:
+        shapes = (('a', 'b', 'c'), ('c', 'finger', 'a', 'b'), ('b', 'a', 'c'))
+        for k in range(300):
+            names = shapes[k % 3] if k % 7 else shapes[0]
+            values = {'a': k + 0.0, 'b': k + 0.1, 'c': k + 0.2, 'finger': 0.5}
+            q = [values[j] for j in names]
+            if k == 100:
+                q[0] = float('nan')  # joint c
+            effort = [] if k % 11 == 0 else [2 * x for x in q]
+            writer.write('/joint_states', k, writer.joint_state(
+                1_000_000 * (k + 1), names, q, [-x for x in q], effort))
+    bag, fast = read(path)
+    assert bag.skipped == {'no effort': 28, 'NaN or Inf': 1}
+    monkeypatch.setattr(module, '_match', lambda layouts, raw: None)
+    slow_bag, slow = read(path)
+    assert slow_bag.skipped == bag.skipped
+    for a, b in zip(fast, slow):
+        assert_allclose(a, b, 0.0, 'fast path vs rosbags')
+    assert_allclose(fast[1][:, 0], fast[3][:, 0] / 2, 0.0, 'q of a')
