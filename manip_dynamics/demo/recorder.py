@@ -45,6 +45,9 @@ take a new file; ``.npz`` is added when missing). If writing it fails all the sa
 (the directory removed meanwhile, a full disk), the recording goes to a file in the
 temporary directory instead, which the error line names (exit code 1).
 SIGINT/SIGTERM end the recording early and keep what was received.
+
+With ``--bag DIR`` it records the raw JointState stream of ``--topic`` into a rosbag2
+instead, for dynamics_identify (:mod:`manip_dynamics.demo.bag_record`).
 """
 
 import argparse
@@ -278,6 +281,10 @@ def parse_args(argv):
     parser.add_argument('--output', '-o', type=file_to_write('.npz'), default='recording.npz',
                         help='.npz file to write, .npz added if missing (default '
                         'recording.npz)')
+    parser.add_argument('--bag', metavar='DIR', help='record the raw JointState stream of '
+                        '--topic into this new rosbag2 directory (mcap) instead')
+    parser.add_argument('--topic', default='/joint_states',
+                        help='with --bag: the JointState topic (default /joint_states)')
     return parser.parse_args(argv)
 
 
@@ -292,6 +299,9 @@ def main(args=None):
 
 
 def _run(argv, options):
+    if options.bag:
+        from manip_dynamics.demo import bag_record
+        return bag_record.run(argv, options)
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, frame: stop.append(signum))
