@@ -1,0 +1,340 @@
+# Copyright 2026 manip_dynamics contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Time-optimal retiming of a trajectory's path under effort and velocity limits.
+
+The geometric path p(s) is the trajectory itself with s its time from start: between two
+points, the quintic that matches both points' positions, velocities and accelerations
+(what joint_trajectory_controller interpolates), so p'(s) and p''(s) are the planned
+velocity and acceleration and path speed sd = ds/dt = 1 is the planned timing. A retiming
+chooses sd(s) >= 0; along it
+
+    tau = B p' sdd + (B p'' + C(p, p') p') sd^2 + g(p) + F_v p' sd + F_s sign(p' sd)
+
+TOPP-RA (H. Pham, Q.-C. Pham, "A New Approach to Time-Optimal Path Parameterization
+Based on Reachability Analysis", IEEE T-RO 34(3), 2018; the ``toppra`` package) finds the
+fastest sd under constraints linear in (sdd, sd^2), with the interpolation discretization
+(the constraints of each grid stage also hold at the next grid point; collocation chatters
+where the path starts and ends at rest). The viscous term is linear in sd, not sd^2, and
+the smoothed sign tanh(p' sd / eps) is neither, so both are evaluated at the previous
+solution's sd and the problem solved again (:data:`SOLVES` times at most). URDF velocity
+limits bound sd^2 <= (v_max / |p'|)^2, and ``no_faster_than_planned`` bounds sd <= 1.
+
+The solution (sd^2 linear in s on each grid stage, constant sdd) is then sampled on the
+path at every input point and every grid point, checked there, between them and on both
+sides of each grid point against the exact efforts (:mod:`~manip_dynamics.core.trajectory.fit`)
+and velocity limits, and the remaining overshoot closed by a uniform stretch of the
+retimed trajectory. The points handed out lie on p(s) and are exactly the ones checked.
+"""
+
+import dataclasses
+import logging
+import math
+from typing import Callable
+from typing import Optional
+
+import numpy as np
+from scipy.interpolate import PPoly
+import toppra
+from toppra.constraint import DiscretizationType
+from toppra.constraint.linear_constraint import canlinear_colloc_to_interpolate
+from toppra.constraint.linear_constraint import LinearConstraint
+from toppra.interpolator import AbstractGeometricPath
+
+from manip_dynamics.core.errors import DynamicsError
+from manip_dynamics.core.trajectory import fit
+from manip_dynamics.core.trajectory.efforts import PathDynamics
+from manip_dynamics.core.trajectory.points import Trajectory
+
+#: Times the TOPP-RA problem is solved with friction from the previous solution.
+SOLVES = 4
+#: The solves stop early once sd changes by less than this share between two.
+SOLVE_TOLERANCE = 1e-3
+#: Fewest and most grid points of the TOPP-RA discretization.
+GRID_MIN = 100
+GRID_MAX = 300
+#: Bound on sd^2 where nothing else bounds it (toppra's own velocity-constraint cap).
+FREE_X = 1e16
+#: |qd| below this [rad/s] at the first (last) point: the trajectory starts (ends) at rest.
+AT_REST = 1e-9
+
+# toppra logs every numerical retry as a warning; the result is checked here anyway.
+logging.getLogger('toppra').setLevel(logging.ERROR)
+
+
+class RetimingError(DynamicsError):
+    """No time-optimal retiming fits the limits (or the solver failed)."""
+
+
+class HermitePath(AbstractGeometricPath):
+    """A trajectory's path p(s), s its time from start: piecewise quintic Hermite.
+
+    Args:
+        trajectory: At least two points.
+    """
+
+    def __init__(self, trajectory: Trajectory):
+        t, q, v, a = trajectory.t, trajectory.q, trajectory.qd, trajectory.qdd
+        h = np.diff(t)[:, None]
+        dq = np.diff(q, axis=0)
+        v0, v1, a0, a1 = v[:-1], v[1:], a[:-1], a[1:]
+        coefficients = np.stack([
+            (12.0 * dq - 6.0 * (v1 + v0) * h + (a1 - a0) * h * h) / (2.0 * h ** 5),
+            (-30.0 * dq + (14.0 * v1 + 16.0 * v0) * h + (3.0 * a0 - 2.0 * a1) * h * h)
+            / (2.0 * h ** 4),
+            (20.0 * dq - (8.0 * v1 + 12.0 * v0) * h - (3.0 * a0 - a1) * h * h) / (2.0 * h ** 3),
+            0.5 * a0, v0, q[:-1]])
+        self._p = PPoly(coefficients, t)
+        self._dp = self._p.derivative()
+        self._ddp = self._dp.derivative()
+        self._dof = q.shape[1]
+        self._interval = np.array([t[0], t[-1]])
+
+    def __call__(self, path_positions, order: int = 0) -> np.ndarray:
+        """Return p, p' or p'' (order 0, 1, 2) at path positions s."""
+        return (self._p, self._dp, self._ddp)[order](path_positions)
+
+    @property
+    def dof(self) -> int:
+        """Number of joints."""
+        return self._dof
+
+    @property
+    def path_interval(self) -> np.ndarray:
+        """First and last s [s]."""
+        return self._interval
+
+
+class _Torque(LinearConstraint):
+    """|tau_j| <= L_j for the limited joints, friction taken at a given sd(s)."""
+
+    def __init__(self, dynamics: PathDynamics, sd: Optional[np.ndarray]):
+        super().__init__()
+        self.dynamics = dynamics
+        self.sd = sd
+        self.dof = dynamics.n
+        self.identical = True
+        self.set_discretization_type(DiscretizationType.Interpolation)
+        self._cache = None
+
+    def terms(self, path, gridpoints):
+        """Return (p', B p', B p'' + C p', g) on the grid (computed once per grid)."""
+        if self._cache is None or self._cache[0] is not gridpoints:
+            p, ps, pss = path(gridpoints, 0), path(gridpoints, 1), path(gridpoints, 2)
+            zeros = np.zeros_like(ps)
+            dyn = self.dynamics
+            self._cache = (gridpoints, ps, dyn.evaluate(p, zeros, ps, False),
+                           dyn.evaluate(p, ps, pss, False), dyn.evaluate(p, zeros, zeros, True))
+        return self._cache[1:]
+
+    def compute_constraint_params(self, path, gridpoints):
+        ps, a, b, c = self.terms(path, gridpoints)
+        friction = self.dynamics.friction
+        if self.sd is None:
+            # Before any solution: the Coulomb level as if fast, no viscous term.
+            c = c + friction.coulomb * np.sign(ps)
+        else:
+            c = c + friction.torques(ps * self.sd[:, None])
+        limits = self.dynamics.effort_limits
+        limited = np.flatnonzero(np.isfinite(limits))
+        eye = np.eye(self.dof)[limited]
+        F = np.vstack([eye, -eye])
+        g = np.concatenate([limits[limited], limits[limited]])
+        return canlinear_colloc_to_interpolate(a, b, c, F, g, None, None, gridpoints,
+                                               identical=True)
+
+
+class _PathSpeed(LinearConstraint):
+    """sd^2 <= (v_max / |p'|)^2 per joint, and sd <= 1 if asked."""
+
+    def __init__(self, velocity_limits: np.ndarray, at_most_planned: bool, dof: int):
+        super().__init__()
+        self.velocity_limits = velocity_limits
+        self.at_most_planned = at_most_planned
+        self.dof = dof
+
+    def compute_constraint_params(self, path, gridpoints):
+        ps = np.abs(path(gridpoints, 1))
+        limits = self.velocity_limits
+        x_max = np.full(gridpoints.size, 1.0 if self.at_most_planned else FREE_X)
+        limited = np.isfinite(limits)
+        if limited.any():
+            with np.errstate(divide='ignore'):
+                ratio = np.where(ps[:, limited] > 0.0, limits[limited] / ps[:, limited], np.inf)
+            x_max = np.minimum(x_max, np.min(ratio, axis=1) ** 2)
+        xbound = np.stack([np.zeros(gridpoints.size), np.minimum(x_max, FREE_X)], axis=1)
+        return None, None, None, None, None, None, xbound
+
+
+def grid(t: np.ndarray) -> np.ndarray:
+    """Return the TOPP-RA grid on s: the input times, subdivided or thinned.
+
+    Between :data:`GRID_MIN` and :data:`GRID_MAX` points: each segment split evenly when
+    there are too few, every k-th input time (first and last kept) when too many.
+    """
+    count = t.size
+    if count > GRID_MAX:
+        index = np.unique(np.round(np.linspace(0, count - 1, GRID_MAX)).astype(int))
+        return t[index]
+    if count - 1 >= GRID_MIN:
+        return t.copy()
+    parts = math.ceil(GRID_MIN / (count - 1))
+    fine = t[:-1, None] + np.diff(t)[:, None] * (np.arange(parts) / parts)[None, :]
+    return np.append(fine.reshape(-1), t[-1])
+
+
+@dataclasses.dataclass(frozen=True)
+class Retimed:
+    """A time-optimal retiming that has been checked.
+
+    Attributes:
+        trajectory: The retimed points (on the input's path), stretch included.
+        efforts: Their efforts, within the effort limits [N·m or N], shape (M, n).
+        duration: Time from its first point to its last [s].
+        stretch: The uniform stretch that closed the overshoot left by the
+            discretization and the friction estimate (1: none).
+        solves: TOPP-RA solves run.
+    """
+
+    trajectory: Trajectory
+    efforts: np.ndarray
+    duration: float
+    stretch: float
+    solves: int
+
+
+class _Profile:
+    """sd(s) from TOPP-RA: sd^2 linear in s on each grid stage."""
+
+    def __init__(self, gridpoints: np.ndarray, sd: np.ndarray):
+        self.s = gridpoints
+        self.x = sd * sd
+        self.sd = sd
+        self.u = np.diff(self.x) / (2.0 * np.diff(gridpoints))
+        step = np.diff(gridpoints)
+        total = sd[:-1] + sd[1:]
+        with np.errstate(divide='ignore'):
+            dt = np.where(total > 0.0, 2.0 * step / total, np.inf)
+        self.t = np.concatenate([[0.0], np.cumsum(dt)])
+
+    def sample(self, s: np.ndarray, stage: np.ndarray):
+        """Return (t - t_0, sd, sdd) at s on the given stages."""
+        ds = s - self.s[stage]
+        x = np.maximum(self.x[stage] + 2.0 * self.u[stage] * ds, 0.0)
+        sd = np.sqrt(x)
+        total = self.sd[stage] + sd
+        with np.errstate(divide='ignore', invalid='ignore'):
+            dt = np.where(total > 0.0, 2.0 * ds / total, 0.0)
+        return self.t[stage] + dt, sd, self.u[stage]
+
+
+def time_optimal(dynamics: PathDynamics, trajectory: Trajectory,
+                 no_faster_than_planned: bool = True, velocity_limits: bool = True,
+                 between_chunks: Optional[Callable[[], None]] = None) -> Retimed:
+    """Retime a trajectory's path as fast as the effort (and velocity) limits allow.
+
+    Args:
+        dynamics: The model's batched dynamics, limits and friction.
+        trajectory: The trajectory (at least two points), in ``dynamics``' joint order.
+        no_faster_than_planned: Never run a part of the path faster than planned (sd <= 1).
+        velocity_limits: Respect the URDF velocity limits too.
+        between_chunks: Called between batches of dynamics evaluations.
+
+    Returns:
+        The retimed trajectory: positions on the input's path, every point within the
+        effort (and velocity) limits, checked.
+
+    Raises:
+        RetimingError: fewer than two points, or no retiming fits the limits.
+    """
+    if trajectory.points < 2:
+        raise RetimingError('a time-optimal retiming needs at least two points')
+    path = HermitePath(trajectory)
+    gridpoints = grid(trajectory.t)
+    vmax = dynamics.velocity_limits if velocity_limits else np.full(dynamics.n, np.inf)
+    speed = _PathSpeed(vmax, no_faster_than_planned, dynamics.n)
+    start = 0.0 if (np.abs(trajectory.qd[0]) < AT_REST).all() else 1.0
+    end = 0.0 if (np.abs(trajectory.qd[-1]) < AT_REST).all() else 1.0
+    torque = _Torque(dynamics, None)
+    sd = None
+    solves = 0
+    for _ in range(SOLVES):
+        torque.sd = sd
+        constraints = [torque, speed]
+        solver = toppra.algorithm.TOPPRA(constraints, path, gridpoints=gridpoints,
+                                         solver_wrapper='seidel')
+        result = solver.compute_parameterization(start, end)
+        solves += 1
+        if between_chunks is not None:
+            between_chunks()
+        new = result[1]
+        if new is None or not np.isfinite(new).all():
+            if sd is None:
+                raise RetimingError('no time-optimal retiming of this path fits the effort '
+                                    'and velocity limits (TOPP-RA found the path '
+                                    'uncontrollable)')
+            break
+        converged = sd is not None and \
+            np.max(np.abs(new - sd)) <= SOLVE_TOLERANCE * max(float(np.max(sd)), 1e-12)
+        sd = new
+        if converged:
+            break
+    assert sd is not None  # the first solve either succeeds or raises
+    return _checked(dynamics, trajectory, path, _Profile(gridpoints, sd), vmax, solves,
+                    between_chunks)
+
+
+def _checked(dynamics, trajectory, path, profile, vmax, solves, between_chunks) -> Retimed:
+    """Sample the profile densely, stretch it until every sample fits; return the points."""
+    gridpoints = profile.s
+    last = gridpoints.size - 2
+    s_out = np.union1d(trajectory.t, gridpoints)
+    out_stage = np.clip(np.searchsorted(gridpoints, s_out, side='right') - 1, 0, last)
+    middle = 0.5 * (s_out[:-1] + s_out[1:])
+    mid_stage = np.clip(np.searchsorted(gridpoints, middle, side='right') - 1, 0, last)
+    # Each inner grid point once more with the stage that ends there (sdd jumps there).
+    inner = gridpoints[1:-1]
+    left_stage = np.arange(inner.size)
+    s_all = np.concatenate([s_out, middle, inner])
+    stage = np.concatenate([out_stage, mid_stage, left_stage])
+    t, sd, sdd = profile.sample(s_all, stage)
+    if not np.isfinite(t).all():
+        raise RetimingError('the time-optimal profile stops on the path (sd = 0 between two '
+                            'grid points): no retiming fits the limits')
+    p, ps, pss = path(s_all, 0), path(s_all, 1), path(s_all, 2)
+    qd = ps * sd[:, None]
+    qdd = ps * sdd[:, None] + pss * (sd * sd)[:, None]
+    dense = Trajectory(dynamics.joints, t, p, qd, qdd)
+    split = dynamics.split(dense, between_chunks)
+    scale = fit.time_scale(split, dynamics.effort_limits)
+    if math.isinf(scale.k):
+        raise RetimingError('no retiming of this path fits: gravity, Coulomb friction and '
+                            f'payload alone exceed the limit of '
+                            f'{dynamics.joints[scale.joint]} on it')
+    limited = np.isfinite(vmax)
+    k_v = float(np.max(np.abs(qd[:, limited]) / vmax[limited])) if limited.any() else 0.0
+    stretch = max(scale.k, k_v * (1.0 + fit.MARGIN) if k_v > 1.0 else 1.0)
+    try:
+        stretch, efforts = fit.fitted_efforts(split, dynamics.effort_limits, stretch)
+    except ValueError as err:
+        raise RetimingError(f'the retimed trajectory does not check within the limits: '
+                            f'{err}') from None
+    count = s_out.size
+    t0 = trajectory.t[0]
+    points = Trajectory(dynamics.joints, t0 + stretch * t[:count], p[:count],
+                        qd[:count] / stretch, qdd[:count] / (stretch * stretch))
+    if limited.any() and (np.abs(points.qd[:, limited]) > vmax[limited]).any():
+        raise RetimingError('the retimed trajectory does not check within the velocity '
+                            'limits')
+    return Retimed(points, efforts[:count], points.duration, stretch, solves)
