@@ -66,7 +66,7 @@ GRID_MIN = 100
 GRID_MAX = 300
 #: Bound on sd^2 where nothing else bounds it (toppra's own velocity-constraint cap).
 FREE_X = 1e16
-#: |qd| below this [rad/s] at the first (last) point: the trajectory starts (ends) at rest.
+#: |qd| below this [rad/s or m/s] at the first (last) point: it starts (ends) at rest.
 AT_REST = 1e-9
 
 # toppra logs every numerical retry as a warning; the result is checked here anyway.
@@ -239,6 +239,28 @@ class _Profile:
         return self.t[stage] + dt, sd, self.u[stage]
 
 
+def _end_speeds(trajectory: Trajectory, no_faster_than_planned: bool) -> list:
+    """Return the (sd_start, sd_end) pairs to try, best first.
+
+    An end that moves keeps its planned speed (sd = 1). An end at rest is at rest for any
+    sd (qd = p' sd = 0): sd = 1 there keeps the planned timing near it when the retiming
+    may not be faster than planned, else sd = 0 (the classical rest-to-rest bounds); a
+    retiming that cannot leave (or reach) a rest end at the planned speed starts (ends)
+    from sd = 0 instead.
+    """
+    def speeds(row):
+        at_rest = bool((np.abs(row) < AT_REST).all())
+        return (1.0 if no_faster_than_planned or not at_rest else 0.0), at_rest
+
+    start, start_rest = speeds(trajectory.qd[0])
+    end, end_rest = speeds(trajectory.qd[-1])
+    pairs = [(start, end)]
+    fallback = (0.0 if start_rest else start, 0.0 if end_rest else end)
+    if fallback != pairs[0]:
+        pairs.append(fallback)
+    return pairs
+
+
 def time_optimal(dynamics: PathDynamics, trajectory: Trajectory,
                  no_faster_than_planned: bool = True, velocity_limits: bool = True,
                  between_chunks: Optional[Callable[[], None]] = None) -> Retimed:
@@ -264,22 +286,25 @@ def time_optimal(dynamics: PathDynamics, trajectory: Trajectory,
     gridpoints = grid(trajectory.t)
     vmax = dynamics.velocity_limits if velocity_limits else np.full(dynamics.n, np.inf)
     speed = _PathSpeed(vmax, no_faster_than_planned, dynamics.n)
-    start = 0.0 if (np.abs(trajectory.qd[0]) < AT_REST).all() else 1.0
-    end = 0.0 if (np.abs(trajectory.qd[-1]) < AT_REST).all() else 1.0
+    ends = _end_speeds(trajectory, no_faster_than_planned)
     torque = _Torque(dynamics, None)
     sd = None
     solves = 0
     for _ in range(SOLVES):
         torque.sd = sd
-        constraints = [torque, speed]
-        solver = toppra.algorithm.TOPPRA(constraints, path, gridpoints=gridpoints,
-                                         solver_wrapper='seidel')
-        result = solver.compute_parameterization(start, end)
-        solves += 1
+        new = None
+        for start, end in ends:
+            solver = toppra.algorithm.TOPPRA([torque, speed], path, gridpoints=gridpoints,
+                                             solver_wrapper='seidel')
+            new = solver.compute_parameterization(start, end)[1]
+            solves += 1
+            if new is not None and np.isfinite(new).all():
+                ends = [(start, end)]
+                break
+            new = None
         if between_chunks is not None:
             between_chunks()
-        new = result[1]
-        if new is None or not np.isfinite(new).all():
+        if new is None:
             if sd is None:
                 raise RetimingError('no time-optimal retiming of this path fits the effort '
                                     'and velocity limits (TOPP-RA found the path '
