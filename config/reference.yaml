@@ -114,6 +114,18 @@
     # ~/estimate_payload fits the quasi-static samples stamped at most this long before the
     # newest one [s]. double, runtime; allowed: [1.0, 3600.0].
     payload_estimation.window: 120.0
+    # ~/trajectory_check is WARN when a trajectory's largest ratio of effort magnitude to
+    # effort limit is above this (ERROR above 1). double, runtime; allowed: > 0.0; [0.0,
+    # 1.0].
+    trajectory.warn_ratio: 0.9
+    # How ~/trajectory_retimed slows a trajectory down to fit: uniform (every time x
+    # time_scale) or time_optimal (TOPP-RA under the effort and URDF velocity limits).
+    # string, runtime; allowed: one of uniform, time_optimal.
+    trajectory.retiming: uniform
+    # time_optimal: no part of the path runs faster than planned (false: a retimed
+    # trajectory is published for every trajectory, as fast as the limits allow). bool,
+    # runtime.
+    trajectory.no_faster_than_planned: true
     # Publish ~/jacobian (6 x n, base axes). bool, read-only.
     publish_jacobian: true
     # Publish ~/task_space_inertia (J B^-1 J^T)^-1 when J has full row rank. bool,

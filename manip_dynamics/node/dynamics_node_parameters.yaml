@@ -291,6 +291,29 @@ dynamics_node:
       validation:
         bounds<>: [1.0, 3600.0]
 
+  trajectory:
+    warn_ratio:
+      type: double
+      default_value: 0.9
+      description: ~/trajectory_check is WARN when a trajectory's largest ratio of effort
+        magnitude to effort limit is above this (ERROR above 1)
+      validation:
+        gt<>: [0.0]
+        bounds<>: [0.0, 1.0]
+    retiming:
+      type: string
+      default_value: uniform
+      description: 'How ~/trajectory_retimed slows a trajectory down to fit: uniform (every
+        time x time_scale) or time_optimal (TOPP-RA under the effort and URDF velocity
+        limits)'
+      validation:
+        one_of<>: [[uniform, time_optimal]]
+    no_faster_than_planned:
+      type: bool
+      default_value: true
+      description: 'time_optimal: no part of the path runs faster than planned (false: a
+        retimed trajectory is published for every trajectory, as fast as the limits allow)'
+
   # --- optional outputs (read-only) ---
   publish_jacobian:
     type: bool
