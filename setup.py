@@ -51,6 +51,7 @@ setup(
             'dynamics_live_view = manip_dynamics.demo.live_view:main',
             'dynamics_record = manip_dynamics.demo.recorder:main',
             'dynamics_demo = manip_dynamics.demo.launcher:main',
+            'dynamics_trajectory = manip_dynamics.tools.dynamics_trajectory:main',
         ],
     },
 )

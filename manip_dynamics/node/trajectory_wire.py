@@ -37,11 +37,16 @@ import struct
 from typing import Any
 from typing import Dict
 from typing import List
+from typing import Optional
 from typing import Sequence
 from typing import Tuple
 from typing import Union
 
 import numpy as np
+
+from manip_dynamics.core.trajectory.assessment import Assessment
+from manip_dynamics.core.trajectory.points import from_points
+from manip_dynamics.core.trajectory.points import Trajectory
 
 #: The point arrays, in message order.
 POINT_ARRAYS = ('positions', 'velocities', 'accelerations', 'effort')
@@ -423,3 +428,37 @@ def _duration(value: Any, where: str) -> Tuple[int, int]:
             not 0 <= nanosec < 2 ** 32 or not -2 ** 31 <= sec < 2 ** 31:
         raise WireError(f'{where}: expected integers sec (int32) and nanosec (uint32)')
     return sec, nanosec
+
+
+# -- trajectories in and out ---------------------------------------------------------------
+
+
+def to_trajectory(msg: WireTrajectory, joints: Sequence[str]) -> Trajectory:
+    """Return the message's trajectory in ``joints`` order (an effort array is ignored).
+
+    Raises:
+        TrajectoryError: a trajectory that cannot be served (see
+            :func:`~manip_dynamics.core.trajectory.points.from_points`).
+    """
+    return from_points(joints, msg.joint_names, msg.positions, msg.velocities,
+                       msg.accelerations, msg.times)
+
+
+def efforts_message(msg: WireTrajectory, assessment: Assessment) -> WireTrajectory:
+    """Return ~/trajectory_efforts: the input's points in joints order with their efforts.
+
+    The header and every time_from_start are the input's, to the nanosecond.
+    """
+    traj = assessment.trajectory
+    return build(msg.stamp, msg.frame_id, traj.joints, traj.q, traj.qd, traj.qdd,
+                 assessment.efforts, msg.sec, msg.nanosec)
+
+
+def retimed_message(msg: WireTrajectory, assessment: Assessment) -> Optional[WireTrajectory]:
+    """Return ~/trajectory_retimed (None when the assessment offers no retiming)."""
+    traj = assessment.retimed
+    if traj is None or assessment.retimed_efforts is None:
+        return None
+    sec, nanosec = durations(traj.t)
+    return build(msg.stamp, msg.frame_id, traj.joints, traj.q, traj.qd, traj.qdd,
+                 assessment.retimed_efforts, sec, nanosec)
