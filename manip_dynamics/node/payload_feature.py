@@ -14,7 +14,7 @@
 
 """The payload in dynamics_node: ~/payload, and its estimation from quasi-static poses.
 
-* :class:`EstimatorFeed` (one per served model, on the hot path): the core
+* :class:`PayloadFeed` (one per served model, on the hot path): the core
   :class:`~manip_dynamics.core.payload_estimation.PayloadEstimator` fed with every
   sample that carries efforts for every joint. Its residual is the inverse-dynamics
   residual tau_meas - tau, tau = B qdd + C qd + F_v qd + F_s sign(qd) + g (+ J^T h of a
@@ -24,7 +24,7 @@
   ~3.5 us at 1 kHz with the amortised call) and hands the estimator one
   average per period: at most 100 calls per second whatever the input rate, with the
   noise of every sample averaged in. It restarts when something the residual depends
-  on changes (see :meth:`EstimatorFeed.configure`).
+  on changes (see :meth:`PayloadFeed.configure`).
 * :class:`PayloadFeature` (the node's wiring): ``~/payload`` (the payload in use,
   latched), ``~/estimate_payload`` (std_srvs/Trigger) and ``~/estimated_payload``, and
   :meth:`PayloadFeature.reset`, the estimator's reset, registered with ``~/reset_estimator``
@@ -35,11 +35,6 @@ import traceback
 
 from geometry_msgs.msg import InertiaStamped
 import numpy as np
-from rclpy.qos import DurabilityPolicy
-from rclpy.qos import HistoryPolicy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
-from std_srvs.srv import Trigger
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.estimation import external_torques
@@ -50,11 +45,6 @@ from manip_dynamics.core.payload_estimation import PayloadEstimator
 
 #: Samples stamped within this span are averaged into one estimator sample [s].
 FEED_PERIOD = 0.01
-#: ~/payload and ~/estimated_payload: reliable, transient local, keep-last 1, so a
-#: subscriber that joins later receives the last message.
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _payload_in_use(params):
@@ -72,7 +62,7 @@ RESIDUAL_INPUTS = {
 }
 
 
-class EstimatorFeed:
+class PayloadFeed:
     """The payload estimator of one served model and its per-sample feed.
 
     Args:
@@ -206,17 +196,16 @@ class PayloadFeature:
     """~/payload, ~/estimate_payload, ~/estimated_payload and the estimator's reset.
 
     Args:
-        node: The rclpy node.
+        node: The rclpy node (its clock, name and logger).
         server: The :class:`~manip_dynamics.node.serve.SampleServer` (its ``served``).
+        topics: The node's publishers by name (``~/payload``, ``~/estimated_payload``).
     """
 
-    def __init__(self, node, server):
+    def __init__(self, node, server, topics):
         self._node = node
         self._server = server
-        self._payload = node.create_publisher(InertiaStamped, '~/payload', LATCHED_QOS)
-        self._estimated = node.create_publisher(InertiaStamped, '~/estimated_payload',
-                                                LATCHED_QOS)
-        node.create_service(Trigger, '~/estimate_payload', self._on_estimate)
+        self._payload = topics['~/payload']
+        self._estimated = topics['~/estimated_payload']
 
     def publish(self, served):
         """Publish the payload in use on ~/payload (at start, on every change, new model)."""
@@ -235,10 +224,11 @@ class PayloadFeature:
         served = self._server.served
         if served is None:
             return None
-        forgotten = served.estimation.reset('on ~/reset_estimator')
+        forgotten = served.payload_feed.reset('on ~/reset_estimator')
         return f'restarted ({forgotten} samples with efforts forgotten)'
 
-    def _on_estimate(self, request, response):
+    def on_estimate(self, request, response):
+        """Serve ``~/estimate_payload`` (std_srvs/Trigger)."""
         try:
             response.success, response.message = self.estimate()
         except Exception as err:  # noqa: B902 - a bug must not end the node
@@ -254,7 +244,7 @@ class PayloadFeature:
         served = self._server.served
         if served is None:
             return False, 'no model loaded yet (waiting for the robot_description topic)'
-        feed = served.estimation
+        feed = served.payload_feed
         received, since, stamps = feed.received, feed.restarted, feed.stamps
         result = feed.estimate()
         feed.reset('after the last estimate')
