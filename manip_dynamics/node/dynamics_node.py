@@ -28,6 +28,8 @@ services and hands each callback to the module that owns the job:
   detection (per model); :mod:`~manip_dynamics.node.resets`: what ``~/reset_estimator``
   resets;
 * :mod:`~manip_dynamics.node.payload_feature`: ~/payload and the payload estimation;
+* :mod:`~manip_dynamics.node.trajectory_feature`: ~/trajectory, its check, efforts and
+  retiming (a worker thread);
 * :mod:`~manip_dynamics.node.torque_limits`: the URDF's effort limits;
 * :mod:`~manip_dynamics.node.diagnostics`: warnings, staleness, /diagnostics;
 * :mod:`~manip_dynamics.node.runtime`: the process (main, spin, signals, exit codes).
@@ -71,6 +73,7 @@ from manip_dynamics.node.rclpy_adapter import parameter_overrides
 from manip_dynamics.node.resets import Resets
 from manip_dynamics.node.serve import SampleServer
 from manip_dynamics.node.served_model import ServedModel
+from manip_dynamics.node.trajectory_feature import TrajectoryFeature
 
 NODE_NAME = 'dynamics_node'
 #: Parameters rclpy declares itself.
@@ -112,6 +115,7 @@ class DynamicsNode(Node):
                                    self.log)
         self.server.use(served)
         self.payload = PayloadFeature(self, self.server, self.topics)
+        self.trajectory = TrajectoryFeature(self, self.server, self.topics)
         #: What ~/reset_estimator resets: a component registers a callback returning
         #: a phrase (see Resets); the external-torque estimate is the first.
         self.resets = Resets()
@@ -136,6 +140,13 @@ class DynamicsNode(Node):
         else:
             self._log_ready(served)
             self.payload.publish(served)
+
+    def destroy_node(self):
+        """Stop the trajectory worker, then destroy the node."""
+        trajectory = getattr(self, 'trajectory', None)
+        if trajectory is not None:  # None: the constructor failed before creating it
+            trajectory.stop()
+        super().destroy_node()
 
     # -- start-up -------------------------------------------------------------------------
 

@@ -35,6 +35,7 @@ from typing import Callable
 from typing import Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import InertiaStamped
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
@@ -69,6 +70,9 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 #: QoS of /diagnostics (what diagnostic_aggregator subscribes with).
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE)
+#: QoS of ~/trajectory and its outputs: reliable, keep-last 10.
+TRAJECTORY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                            reliability=ReliabilityPolicy.RELIABLE)
 #: The name of the output every accepted sample publishes, last.
 TORQUES = '~/torques'
 
@@ -113,6 +117,8 @@ class Endpoint:
         output: The per-sample output spec, for the rows the hot path publishes.
         lazy: Created only when the node needs it (``robot_description``: while waiting
             for a model from the topic).
+        raw: For ``in``: the callback gets the serialized message (bytes), to be decoded
+            off the executor.
     """
 
     name: str
@@ -124,6 +130,7 @@ class Endpoint:
     details: tuple = ()
     output: Optional[Output] = None
     lazy: bool = False
+    raw: bool = False
 
     @property
     def type_name(self) -> str:
@@ -183,6 +190,17 @@ INTERFACE = (
              LATCHED_QOS, '_on_description', (
                  ('contents', 'the URDF, as robot_state_publisher publishes it (only with '
                   '`use_robot_description_topic: true`)'),), lazy=True),
+    Endpoint('~/trajectory', 'in', JointTrajectory,
+             'a planned trajectory: its efforts, effort-limit check and retiming come out on '
+             '`~/trajectory_*`',
+             TRAJECTORY_QOS, 'trajectory.on_trajectory', (
+                 ('contents', 'positions, velocities and accelerations of every point for '
+                  'every model joint (`joint_names` in any order, other joints ignored), '
+                  '`time_from_start` strictly increasing; `effort` ignored (see '
+                  'doc/trajectories.md)'),
+                 ('when', 'processed off the executor, one at a time (at most 10 waiting); '
+                  'the payload, gravity and friction are those configured when it arrives')),
+             raw=True),
     # -- per-sample outputs, in publication order ----------------------------------------
     Endpoint('~/jacobian', 'out', Float64MultiArray,
              '`J(q)` of `end_effector_frame`, 6×n, base axes, linear rows first',
@@ -329,6 +347,38 @@ INTERFACE = (
                  ('contents', 'the payload to configure (configured + what the residual '
                   'adds); inertia zeros (not observable from static poses)'),
                  ('frame', 'as `~/payload`'), ('stamp', 'node clock at the estimate'))),
+    Endpoint('~/trajectory_check', 'out', DiagnosticStatus,
+             'per `~/trajectory`: OK / WARN / ERROR against the URDF effort limits, '
+             '`time_scale`',
+             TRAJECTORY_QOS, details=(
+                 ('contents', 'name `<node>: trajectory`; level OK (every |effort| within its '
+                  'URDF limit), WARN (above `trajectory.warn_ratio` of one), ERROR (over a '
+                  'limit, or a trajectory that cannot be served: the message names the joint '
+                  'and the 0-based point); values `points`, `worst_joint`, `worst_point`, '
+                  '`worst_time` [s], `worst_ratio`, `time_scale`, `duration` [s], '
+                  '`worst_velocity_ratio` (and `retimed_duration` [s] for a time-optimal '
+                  'retiming)'),
+                 ('when', 'once per trajectory received, whether anyone subscribes or not, '
+                  'after its other outputs'))),
+    Endpoint('~/trajectory_efforts', 'out', JointTrajectory,
+             "the trajectory's points in `joints` order with `effort` = tau of each",
+             TRAJECTORY_QOS, details=(
+                 ('contents', "the input's points reordered to `joints`, `effort` = `B qdd + "
+                  'C qd + F_v qd + F_s sign(qd) + g` (configured friction and payload, no '
+                  'external wrench): the feed-forward for joint_trajectory_controller'),
+                 ('stamp', "the input's header"),
+                 ('when', 'for every trajectory that can be served, over the limits or not, '
+                  'while someone subscribes'))),
+    Endpoint('~/trajectory_retimed', 'out', JointTrajectory,
+             'the same path slowed down to fit the limits, efforts filled',
+             TRAJECTORY_QOS, details=(
+                 ('contents', '`trajectory.retiming: uniform`: every time × `time_scale`, qd / '
+                  'k, qdd / k², published when 1 < `time_scale` < inf; `time_optimal`: the '
+                  'path retimed by TOPP-RA under the effort and URDF velocity limits, '
+                  'published when the input exceeds one (always with '
+                  '`trajectory.no_faster_than_planned: false`); every point within the limits'),
+                 ('layout', 'joint_names = `joints`, efforts filled'),
+                 ('stamp', "the input's header"), ('when', 'while someone subscribes'))),
     Endpoint('/diagnostics', 'out', DiagnosticArray,
              'health every `diagnostics_period`: input, model, estimators, effort limits',
              DIAGNOSTICS_QOS, details=(
@@ -383,7 +433,8 @@ def create(node: Node, endpoint: Endpoint, callback: Optional[Callable] = None) 
         return node.create_publisher(endpoint.type, endpoint.name, endpoint.qos)
     callback = callback or resolve(node, endpoint.handler)
     if endpoint.kind == 'in':
-        return node.create_subscription(endpoint.type, endpoint.name, callback, endpoint.qos)
+        return node.create_subscription(endpoint.type, endpoint.name, callback, endpoint.qos,
+                                        raw=endpoint.raw)
     if endpoint.kind == 'service':
         return node.create_service(endpoint.type, endpoint.name, callback)
     raise ValueError(f'{endpoint.name}: unknown kind {endpoint.kind!r}')

@@ -200,3 +200,12 @@ def test_refusals():
                                           [np.zeros(7)]))
     with pytest.raises(RetimingError):
         time_optimal(dynamics, planned(model))
+
+
+def test_the_planned_timing_does_not_change_a_free_retiming():
+    """The same path planned in 0.6 s or in 6 s retimes to the same duration."""
+    model, dynamics = panda(eps=0.2)
+    fast = time_optimal(dynamics, planned(model, 0.6), False)
+    slow = time_optimal(dynamics, planned(model, 6.0), False)
+    assert abs(slow.duration - fast.duration) < 1e-3 * fast.duration
+    assert slow.duration < 0.3 * 6.0

@@ -132,7 +132,9 @@ def assess(dynamics: PathDynamics, trajectory: Trajectory, warn_ratio: float = 0
                 retimed_duration = result.duration
                 uniform = k * trajectory.duration
                 message += f'; time-optimal retiming takes {result.duration:.3f} s'
-                if math.isfinite(uniform) and uniform > 0.0:
+                if k == 1.0 and uniform > 0.0:
+                    message += f' ({result.duration / uniform:.2f} of the planned duration)'
+                elif math.isfinite(uniform) and uniform > 0.0:
                     message += f' ({result.duration / uniform:.2f} of the uniform stretch)'
     return Assessment(trajectory, efforts, check, check.level, message, speed, retimed,
                       retimed_efforts, retimed_duration)

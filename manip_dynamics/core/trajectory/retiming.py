@@ -64,8 +64,10 @@ SOLVE_TOLERANCE = 1e-3
 #: Fewest and most grid points of the TOPP-RA discretization.
 GRID_MIN = 100
 GRID_MAX = 300
-#: Bound on sd^2 where nothing else bounds it (toppra's own velocity-constraint cap).
-FREE_X = 1e16
+#: Bound on sd^2 where nothing else bounds it, s running over [0, 1]: toppra caps its
+#: feasible sets there too (constants.MAXX), and its LPs fail with much larger bounds. It
+#: allows a retimed duration down to 1/100 s.
+FREE_X = 1e4
 #: |qd| below this [rad/s or m/s] at the first (last) point: it starts (ends) at rest.
 AT_REST = 1e-9
 
@@ -156,18 +158,18 @@ class _Torque(LinearConstraint):
 
 
 class _PathSpeed(LinearConstraint):
-    """sd^2 <= (v_max / |p'|)^2 per joint, and sd <= 1 if asked."""
+    """sd^2 <= (v_max / |p'|)^2 per joint, and sd <= the planned speed if given."""
 
-    def __init__(self, velocity_limits: np.ndarray, at_most_planned: bool, dof: int):
+    def __init__(self, velocity_limits: np.ndarray, planned: Optional[float], dof: int):
         super().__init__()
         self.velocity_limits = velocity_limits
-        self.at_most_planned = at_most_planned
+        self.planned = planned
         self.dof = dof
 
     def compute_constraint_params(self, path, gridpoints):
         ps = np.abs(path(gridpoints, 1))
         limits = self.velocity_limits
-        x_max = np.full(gridpoints.size, 1.0 if self.at_most_planned else FREE_X)
+        x_max = np.full(gridpoints.size, FREE_X if self.planned is None else self.planned ** 2)
         limited = np.isfinite(limits)
         if limited.any():
             with np.errstate(divide='ignore'):
@@ -239,18 +241,18 @@ class _Profile:
         return self.t[stage] + dt, sd, self.u[stage]
 
 
-def _end_speeds(trajectory: Trajectory, no_faster_than_planned: bool) -> list:
+def _end_speeds(trajectory: Trajectory, no_faster_than_planned: bool, planned: float) -> list:
     """Return the (sd_start, sd_end) pairs to try, best first.
 
-    An end that moves keeps its planned speed (sd = 1). An end at rest is at rest for any
-    sd (qd = p' sd = 0): sd = 1 there keeps the planned timing near it when the retiming
-    may not be faster than planned, else sd = 0 (the classical rest-to-rest bounds); a
-    retiming that cannot leave (or reach) a rest end at the planned speed starts (ends)
-    from sd = 0 instead.
+    An end that moves keeps its planned speed. An end at rest is at rest for any sd
+    (qd = p' sd = 0): the planned speed there keeps the planned timing near it when the
+    retiming may not be faster than planned, else sd = 0 (the classical rest-to-rest
+    bounds); a retiming that cannot leave (or reach) a rest end at the planned speed
+    starts (ends) from sd = 0 instead.
     """
     def speeds(row):
         at_rest = bool((np.abs(row) < AT_REST).all())
-        return (1.0 if no_faster_than_planned or not at_rest else 0.0), at_rest
+        return (planned if no_faster_than_planned or not at_rest else 0.0), at_rest
 
     start, start_rest = speeds(trajectory.qd[0])
     end, end_rest = speeds(trajectory.qd[-1])
@@ -282,11 +284,18 @@ def time_optimal(dynamics: PathDynamics, trajectory: Trajectory,
     """
     if trajectory.points < 2:
         raise RetimingError('a time-optimal retiming needs at least two points')
-    path = HermitePath(trajectory)
-    gridpoints = grid(trajectory.t)
+    # The path runs over s in [0, 1] (s = (t - t_0) / duration): the planned path speed is
+    # 1 / duration, and the solver's numbers are of the same size whatever the duration.
+    duration = trajectory.duration
+    normal = Trajectory(trajectory.joints, (trajectory.t - trajectory.t[0]) / duration,
+                        trajectory.q, trajectory.qd * duration,
+                        trajectory.qdd * duration * duration)
+    planned = 1.0 / duration
+    path = HermitePath(normal)
+    gridpoints = grid(normal.t)
     vmax = dynamics.velocity_limits if velocity_limits else np.full(dynamics.n, np.inf)
-    speed = _PathSpeed(vmax, no_faster_than_planned, dynamics.n)
-    ends = _end_speeds(trajectory, no_faster_than_planned)
+    speed = _PathSpeed(vmax, planned if no_faster_than_planned else None, dynamics.n)
+    ends = _end_speeds(trajectory, no_faster_than_planned, planned)
     torque = _Torque(dynamics, None)
     sd = None
     solves = 0
@@ -316,15 +325,18 @@ def time_optimal(dynamics: PathDynamics, trajectory: Trajectory,
         if converged:
             break
     assert sd is not None  # the first solve either succeeds or raises
-    return _checked(dynamics, trajectory, path, _Profile(gridpoints, sd), vmax, solves,
-                    between_chunks)
+    return _checked(dynamics, normal, trajectory.t[0], path, _Profile(gridpoints, sd), vmax,
+                    solves, between_chunks)
 
 
-def _checked(dynamics, trajectory, path, profile, vmax, solves, between_chunks) -> Retimed:
-    """Sample the profile densely, stretch it until every sample fits; return the points."""
+def _checked(dynamics, normal, t0, path, profile, vmax, solves, between_chunks) -> Retimed:
+    """Sample the profile densely, stretch it until every sample fits; return the points.
+
+    ``normal`` is the input on s in [0, 1]; the points start at the input's first time t0.
+    """
     gridpoints = profile.s
     last = gridpoints.size - 2
-    s_out = np.union1d(trajectory.t, gridpoints)
+    s_out = np.union1d(normal.t, gridpoints)
     out_stage = np.clip(np.searchsorted(gridpoints, s_out, side='right') - 1, 0, last)
     middle = 0.5 * (s_out[:-1] + s_out[1:])
     mid_stage = np.clip(np.searchsorted(gridpoints, middle, side='right') - 1, 0, last)
@@ -356,7 +368,6 @@ def _checked(dynamics, trajectory, path, profile, vmax, solves, between_chunks) 
         raise RetimingError(f'the retimed trajectory does not check within the limits: '
                             f'{err}') from None
     count = s_out.size
-    t0 = trajectory.t[0]
     points = Trajectory(dynamics.joints, t0 + stretch * t[:count], p[:count],
                         qd[:count] / stretch, qdd[:count] / (stretch * stretch))
     if limited.any() and (np.abs(points.qd[:, limited]) > vmax[limited]).any():
