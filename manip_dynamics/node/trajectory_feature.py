@@ -23,8 +23,9 @@ that moment, about a millisecond) and queues them. One worker thread then decode
 with numpy (:mod:`~manip_dynamics.node.trajectory_wire`; rclpy's own conversion would hold
 the GIL for a tenth of a second), computes and checks the efforts in batches
 (:func:`~manip_dynamics.core.trajectory.assessment.assess`), encodes the outputs and
-publishes them serialized. Between batches it sleeps briefly, so that the executor, which
-needs the GIL for every sample, gets it within a fraction of a millisecond.
+publishes them serialized. Between batches it sleeps briefly, and while it works the
+interpreter's switch interval is :data:`SWITCH_INTERVAL_S`, so that the executor, which
+needs the GIL for every sample, waits for it no more than about that long.
 
 Per trajectory: ``~/trajectory_efforts`` and ``~/trajectory_retimed`` (when there is a
 retiming) while someone subscribes to them, then ``~/trajectory_check`` always, last. At
@@ -34,6 +35,7 @@ with an ERROR check and dropped.
 
 import collections
 import dataclasses
+import sys
 import threading
 import time
 import traceback
@@ -61,6 +63,10 @@ RETIMED = '~/trajectory_retimed'
 QUEUE = 10
 #: The worker's pause between two batches of work [s]: it hands the GIL to the executor.
 PAUSE_S = 0.0002
+#: Python's thread switch interval while the worker processes a trajectory [s] (default
+#: 0.005): a thread waiting for the GIL (the executor, with a sample) forces a switch after
+#: this long instead, so pure-Python work (TOPP-RA's loops) delays a sample less.
+SWITCH_INTERVAL_S = 0.0005
 #: How long stop() waits for the worker to finish its trajectory [s].
 STOP_TIMEOUT_S = 5.0
 #: diagnostic_msgs levels by the core's level numbers.
@@ -154,6 +160,8 @@ class TrajectoryFeature:
                     return
                 job = self._jobs.popleft()
                 self._busy = True
+            interval = sys.getswitchinterval()
+            sys.setswitchinterval(min(interval, SWITCH_INTERVAL_S))
             try:
                 self._process(job)
             except Exception as err:  # noqa: B902 - the worker must outlive a bug here
@@ -162,6 +170,7 @@ class TrajectoryFeature:
                 self._publish_check(self._error(f'internal error: {type(err).__name__}: '
                                                 f'{err}', job.raw))
             finally:
+                sys.setswitchinterval(interval)
                 with self._ready:
                     self._busy = False
 

@@ -193,6 +193,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     except ToolError as err:
         print(f'{PROG}: {err}', file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the output piped into e.g. head, which has stopped reading
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == '__main__':

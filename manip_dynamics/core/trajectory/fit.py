@@ -58,8 +58,8 @@ LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
 #: Relative margin added to the exact time scale (and to the residual stretch of a
 #: retimed trajectory), so that round-off cannot leave an effort over its limit.
 MARGIN = 1e-6
-#: Bisection steps on [0, 1]: the bracket is then below 1e-18 wide.
-BISECTION_STEPS = 62
+#: Bisection steps on [0, 1]: the bracket is then below 1e-12 wide, far inside MARGIN.
+BISECTION_STEPS = 40
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,8 +121,12 @@ class _Smooth:
                 + (self.v[rows] + self.d[rows] * u) * u)
 
     def df(self, u):
-        sech = 1.0 / np.cosh(np.minimum(self.A * u, 350.0))
-        return self.K * self.A * sech * sech + self.v + 2.0 * self.d * u
+        """Return f'(u); u is (m,) or (m, k)."""
+        K, A, v, d = self.K, self.A, self.v, self.d
+        if u.ndim == 2:
+            K, A, v, d = K[:, None], A[:, None], v[:, None], d[:, None]
+        sech = 1.0 / np.cosh(np.minimum(A * u, 350.0))
+        return K * A * sech * sech + v + 2.0 * d * u
 
     def inflections(self):
         """Return the zeros of f'' in (0, 1) as an (m, 2) array (1.0 where none)."""
@@ -148,19 +152,19 @@ class _Smooth:
         m = self.c.size
         bounds = np.concatenate([np.zeros((m, 1)), self.inflections(), np.ones((m, 1))], axis=1)
         bounds = np.sort(bounds, axis=1)
+        # The zero of f' on each of the three intervals between f'' zeros, all at once.
+        lo, hi = bounds[:, :3].copy(), bounds[:, 1:].copy()
+        g_lo, g_hi = self.df(lo), self.df(hi)
+        change = (g_lo * g_hi < 0.0) & (hi > lo)
         turns = np.ones((m, 3))
-        for j in range(3):
-            lo, hi = bounds[:, j].copy(), bounds[:, j + 1].copy()
-            g_lo, g_hi = self.df(lo), self.df(hi)
-            change = (g_lo * g_hi < 0.0) & (hi > lo)
-            if change.any():
-                rising = g_lo < 0.0
-                for _ in range(BISECTION_STEPS):
-                    mid = 0.5 * (lo + hi)
-                    up = (self.df(mid) > 0.0) == rising
-                    hi = np.where(up, mid, hi)
-                    lo = np.where(up, lo, mid)
-                turns[:, j] = np.where(change, 0.5 * (lo + hi), 1.0)
+        if change.any():
+            rising = g_lo < 0.0
+            for _ in range(BISECTION_STEPS):
+                mid = 0.5 * (lo + hi)
+                up = (self.df(mid) > 0.0) == rising
+                hi = np.where(up, mid, hi)
+                lo = np.where(up, lo, mid)
+            turns = np.where(change, 0.5 * (lo + hi), 1.0)
         pieces = np.sort(np.concatenate([bounds, turns], axis=1), axis=1)
         values = np.stack([self.f(pieces[:, j]) for j in range(pieces.shape[1])], axis=1)
         over = np.abs(values) > self.limit[:, None]
@@ -184,6 +188,57 @@ class _Smooth:
         return out
 
 
+class _Entries:
+    """The (point, joint) entries that can exceed their limit for some u in (0, 1].
+
+    ``plain``: flat indices whose f is a quadratic (exact sign, no Coulomb, qd = 0), with
+    (s, v, d, L); ``smooth``: flat indices with a tanh term, with (c, F, a, v, d, L) and
+    ``bound``, a lower bound of each one's exit (the envelope's).
+    """
+
+    def __init__(self, split: EffortSplit, limits: np.ndarray):
+        limits = np.asarray(limits, dtype=float)
+        friction = split.friction
+        qd = split.qd
+        self.shape = qd.shape
+        L = np.broadcast_to(limits, self.shape)
+        v = friction.viscous * qd
+        d = split.inertial
+        coulomb = np.broadcast_to(friction.coulomb, self.shape)
+        eps = friction.sign_epsilon
+        static = split.gravity + (0.0 if eps > 0.0 else coulomb * np.sign(qd))
+        # For u in (0, 1], |f(u)| <= |static| + |tanh term at u = 1| + |v| + |d|: entries
+        # whose bound is within the limit cannot exit (most of them, far from every limit).
+        reach = np.abs(static) + np.abs(v) + np.abs(d)
+        if eps > 0.0:
+            reach = reach + coulomb * np.abs(np.tanh(qd / eps))
+        near = np.isfinite(L) & (reach > L)
+        smooth = near & (eps > 0.0) & (coulomb > 0.0) & (qd != 0.0)
+        plain = near & ~smooth
+        self.plain = np.flatnonzero(plain)
+        self.plain_terms = (static[plain], v[plain], d[plain], L[plain])
+        self.smooth = np.flatnonzero(smooth)
+        self.smooth_terms = (split.gravity[smooth], coulomb[smooth],
+                             qd[smooth] / eps if eps > 0.0 else qd[smooth], v[smooth],
+                             d[smooth], L[smooth])
+        if self.smooth.size:
+            c, F, a, vs, ds, Ls = self.smooth_terms
+            top = c + F * np.tanh(a)
+            self.bound = np.minimum(_quadratic_exit(c, vs, ds, Ls),
+                                    _quadratic_exit(top, vs, ds, Ls))
+        else:
+            self.bound = np.zeros(0)
+
+    def plain_exits(self) -> np.ndarray:
+        """Return u_exit of the plain entries."""
+        return _quadratic_exit(*self.plain_terms)
+
+    def smooth_exits(self, rows: np.ndarray) -> np.ndarray:
+        """Return u_exit in [0, 1] (+inf: none) of the smooth entries ``rows``."""
+        c, F, a, v, d, L = (x[rows] for x in self.smooth_terms)
+        return _Smooth(c, F * np.sign(a), np.abs(a), v, d, L).exits()
+
+
 def exit_points(split: EffortSplit, limits: np.ndarray) -> np.ndarray:
     """Return u_exit in [0, 1] per (point, joint), shape (N, n) (+inf: none in (0, 1]).
 
@@ -191,36 +246,49 @@ def exit_points(split: EffortSplit, limits: np.ndarray) -> np.ndarray:
         split: The parts of tau along the trajectory.
         limits: Effort limit per joint (+inf: none) [N·m or N].
     """
-    limits = np.asarray(limits, dtype=float)
-    friction = split.friction
-    qd = split.qd
-    shape = qd.shape
-    out = np.full(shape, np.inf)
-    limited = np.isfinite(limits)
-    if not limited.any():
-        return out
-    L = np.broadcast_to(limits, shape)
-    v = friction.viscous * qd
-    d = split.inertial
-    coulomb = np.broadcast_to(friction.coulomb, shape)
-    eps = friction.sign_epsilon
-    smooth = (eps > 0.0) & (coulomb > 0.0) & (qd != 0.0) & limited
-    static = split.gravity + (0.0 if eps > 0.0 else coulomb * np.sign(qd))
-    plain = limited & ~smooth
-    out[plain] = _quadratic_exit(static[plain], v[plain], d[plain], L[plain])
-    if smooth.any():
-        c, F, a = split.gravity[smooth], coulomb[smooth], qd[smooth] / eps
-        vs, ds, Ls = v[smooth], d[smooth], L[smooth]
-        top = c + F * np.tanh(a)
-        bound = np.minimum(_quadratic_exit(c, vs, ds, Ls), _quadratic_exit(top, vs, ds, Ls))
-        exact = np.full(c.shape, np.inf)
-        near = bound <= 1.0
-        if near.any():
-            exact[near] = _Smooth(c[near], (F * np.sign(a))[near], np.abs(a)[near], vs[near],
-                                  ds[near], Ls[near]).exits()
-        out[smooth] = exact
+    entries = _Entries(split, limits)
+    out = np.full(entries.shape, np.inf)
+    flat = out.reshape(-1)
+    flat[entries.plain] = entries.plain_exits()
+    rows = np.flatnonzero(entries.bound <= 1.0)
+    if rows.size:
+        flat[entries.smooth[rows]] = entries.smooth_exits(rows)
     out[out > 1.0] = np.inf
     return out
+
+
+#: Smooth entries :func:`first_exit` solves first (those of the lowest bounds).
+BATCH = 64
+
+
+def first_exit(split: EffortSplit, limits: np.ndarray) -> Tuple[float, int]:
+    """Return (min u_exit over all entries, its flat index) (+inf, -1 when none in (0, 1]).
+
+    The smooth entries are solved in batches in the order of their lower bounds, until the
+    next bound is no smaller than the best exit found: the same minimum as
+    :func:`exit_points`, usually from a few entries.
+    """
+    entries = _Entries(split, limits)
+    best, where = np.inf, -1
+    if entries.plain.size:
+        exits = entries.plain_exits()
+        k = int(np.argmin(exits))
+        best, where = float(exits[k]), int(entries.plain[k])
+    order = np.argsort(entries.bound)
+    order = order[entries.bound[order] <= min(best, 1.0)]
+    done = 0
+    while done < order.size and entries.bound[order[done]] < best:
+        # The lowest bounds first, then every entry whose bound is below the best exit.
+        size = BATCH if done == 0 else int(np.searchsorted(entries.bound[order], best)) - done
+        rows = order[done:done + max(size, 1)]
+        done += rows.size
+        exits = entries.smooth_exits(rows)
+        k = int(np.argmin(exits))
+        if exits[k] < best:
+            best, where = float(exits[k]), int(entries.smooth[rows[k]])
+    if best > 1.0:
+        return np.inf, -1
+    return best, where
 
 
 def time_scale(split: EffortSplit, limits: np.ndarray) -> TimeScale:
@@ -229,14 +297,10 @@ def time_scale(split: EffortSplit, limits: np.ndarray) -> TimeScale:
     Exactly 1 when no effort leaves its limit for any stretch >= 1; +inf when the static
     part exceeds a limit; otherwise the exact value times (1 + :data:`MARGIN`).
     """
-    u = exit_points(split, limits)
-    if u.size == 0:
+    u_min, flat = first_exit(split, limits)
+    if flat < 0:
         return TimeScale(1.0)
-    flat = int(np.argmin(u))
-    i, j = divmod(flat, u.shape[1])
-    u_min = float(u[i, j])
-    if u_min > 1.0:
-        return TimeScale(1.0)
+    i, j = divmod(flat, split.qd.shape[1])
     if u_min <= 0.0:
         return TimeScale(math.inf, i, j)
     return TimeScale((1.0 / u_min) * (1.0 + MARGIN), i, j)
