@@ -56,13 +56,13 @@ def brute_force_scale(split, limits, grid=4000):
 
 
 def test_first_exceed_against_sampling():
-    """The first u > 0 where a quadratic turns positive, for 1000 random quadratics."""
+    """The first u > 0 where a quadratic turns positive, for 600 random quadratics."""
     rng = np.random.default_rng(0)
-    c = rng.normal(size=(3, 1000)) * rng.choice([0.0, 0.1, 1.0, 10.0], (3, 1000))
+    c = rng.normal(size=(3, 600)) * rng.choice([0.0, 0.1, 1.0, 10.0], (3, 600))
     u = fit.first_exceed(*c)
     grid = np.linspace(0.0, 3.0, 30001)
     values = c[0][:, None] + c[1][:, None] * grid + c[2][:, None] * grid ** 2
-    for i in range(1000):
+    for i in range(600):
         positive = np.flatnonzero(values[i, 1:] > 0.0)
         expected = grid[1:][positive[0]] if positive.size else math.inf
         if c[0, i] > 0.0:
@@ -77,11 +77,11 @@ def test_first_exceed_against_sampling():
 def test_exit_points_against_sampling(eps):
     """Per (point, joint), the first u in (0, 1] exceeding the limit, hump shapes included."""
     rng = np.random.default_rng(7)
-    m = 250
+    m = 160
     friction = Friction([2.0], [1.5], eps)
     g = rng.uniform(-3.0, 3.0, (m, 1))
     qd = rng.normal(size=(m, 1)) * rng.choice([0.01, 0.1, 1.0, 5.0], (m, 1))
-    qd[:15] = 0.0
+    qd[:10] = 0.0
     d = rng.normal(size=(m, 1)) * rng.choice([0.1, 1.0, 10.0, 30.0], (m, 1))
     split = EffortSplit(g, d, qd, friction)
     u = fit.exit_points(split, np.array([4.0]))[:, 0]

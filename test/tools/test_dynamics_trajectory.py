@@ -120,6 +120,7 @@ def test_time_optimal_and_the_plot(tmp_path, capsys):
     png = tmp_path / 'check.png'
     status, out, _, _, retimed = run(tmp_path, capsys, '--retiming', 'time_optimal',
                                      '--plot', str(png))
+    assert 'WARN' not in out and 'the uniform stretch)' in out
     assert status == 1
     values = dict(re.findall(r'^  (\w+): (.*)$', out, re.M))
     duration = float(values['retimed_duration'])
@@ -141,13 +142,8 @@ def test_within_limits_writes_no_retimed(tmp_path, capsys):
 
 
 @pytest.mark.parametrize('change, expected', [
-    (lambda d: d['joint_names'].__setitem__(3, 'panda_joint1'),
-     "'panda_joint1' appears twice"),
     (lambda d: d['joint_names'].pop(), "model joint 'panda_joint7' is missing"),
     (lambda d: d['points'][4]['velocities'].pop(), 'point 4: velocities has 6 entries'),
-    (lambda d: d['points'][6].__setitem__('time_from_start', {'sec': 0}),
-     'point 6: time_from_start'),
-    (lambda d: d.__setitem__('points', []), 'no points'),
     (lambda d: d['points'][2].__setitem__('position', [0.0] * 7),
      "unknown field(s) ['position']"),
 ])

@@ -123,7 +123,7 @@ def assess(dynamics: PathDynamics, trajectory: Trajectory, warn_ratio: float = 0
             try:
                 result = retiming_module.time_optimal(dynamics, trajectory,
                                                       no_faster_than_planned, True,
-                                                      between_chunks)
+                                                      between_chunks, split)
             except retiming_module.RetimingError as err:
                 retimed_duration = math.inf
                 message += f'; time-optimal retiming: {err}'
@@ -132,6 +132,8 @@ def assess(dynamics: PathDynamics, trajectory: Trajectory, warn_ratio: float = 0
                 retimed_duration = result.duration
                 uniform = k * trajectory.duration
                 message += f'; time-optimal retiming takes {result.duration:.3f} s'
+                if result.method == 'uniform':
+                    message += ' (the uniform stretch within the velocity limits: faster here)'
                 if k == 1.0 and uniform > 0.0:
                     message += f' ({result.duration / uniform:.2f} of the planned duration)'
                 elif math.isfinite(uniform) and uniform > 0.0:

@@ -27,8 +27,10 @@ Based on Reachability Analysis", IEEE T-RO 34(3), 2018; the ``toppra`` package) 
 fastest sd under constraints linear in (sdd, sd^2), with the interpolation discretization
 (the constraints of each grid stage also hold at the next grid point; collocation chatters
 where the path starts and ends at rest). The viscous term is linear in sd, not sd^2, and
-the smoothed sign tanh(p' sd / eps) is neither, so both are evaluated at the previous
-solution's sd and the problem solved again (:data:`SOLVES` times at most). URDF velocity
+the smoothed sign tanh(p' sd / eps) is neither; both are concave in sd^2, so each is
+bounded by its tangent at a path speed (first the uniform stretch's, then each solution's)
+on the side where friction adds to |tau| (:class:`_Torque`), and the problem solved again
+(:data:`SOLVES` times at most): every solution respects the friction. URDF velocity
 limits bound sd^2 <= (v_max / |p'|)^2, and ``no_faster_than_planned`` bounds sd <= 1.
 
 The solution (sd^2 linear in s on each grid stage, constant sdd) is then sampled on the
@@ -57,11 +59,20 @@ from toppra.solverwrapper import cy_seidel_solverwrapper  # noqa: F401
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.trajectory import fit
+from manip_dynamics.core.trajectory.efforts import EffortSplit
 from manip_dynamics.core.trajectory.efforts import PathDynamics
 from manip_dynamics.core.trajectory.points import Trajectory
 
 #: Times the TOPP-RA problem is solved with friction from the previous solution.
 SOLVES = 4
+#: A checked result stretched by more than this is solved again on a grid refined where
+#: the samples exceeded (at most REFINEMENTS times, REFINE_POINTS points added each).
+REFINE_ABOVE = 1.02
+REFINEMENTS = 2
+REFINE_POINTS = 200
+#: The residual stretch is searched in steps of this share, this many (then time_scale).
+STRETCH_STEP = 1e-3
+STRETCH_STEPS = 60
 #: The solves stop early once sd changes by less than this share between two.
 SOLVE_TOLERANCE = 1e-3
 #: Fewest and most grid points of the TOPP-RA discretization.
@@ -122,9 +133,17 @@ class HermitePath(AbstractGeometricPath):
 
 
 class _Torque(LinearConstraint):
-    """|tau_j| <= L_j for the limited joints, friction taken at a given sd(s)."""
+    """|tau_j| <= L_j for the limited joints, friction bounded around a path speed sd0(s).
 
-    def __init__(self, dynamics: PathDynamics, sd: Optional[np.ndarray]):
+    Along the path, joint j's friction is sign(p'_j) h_j(x), x = sd^2, with
+    h_j(x) = F_v |p'_j| sqrt(x) + F_s tanh(|p'_j| sqrt(x) / eps): increasing and concave in x,
+    so below its tangent at any x0 > 0. The bound on the side friction pushes towards takes
+    the tangent at x0 = sd0^2; the other side takes h >= 0 (friction's help is not counted).
+    Both are linear in x, and every solution respects the true friction (up to the grid).
+    With the exact sign, F_s sign(p') is exact for x > 0 and enters both sides as is.
+    """
+
+    def __init__(self, dynamics: PathDynamics, sd: np.ndarray):
         super().__init__()
         self.dynamics = dynamics
         self.sd = sd
@@ -143,20 +162,46 @@ class _Torque(LinearConstraint):
                            dyn.evaluate(p, ps, pss, False), dyn.evaluate(p, zeros, zeros, True))
         return self._cache[1:]
 
+    def friction_bound(self, ps: np.ndarray):
+        """Return (alpha, beta): h(x) <= alpha + beta x, the tangent at x0 = sd0^2."""
+        friction = self.dynamics.friction
+        speed = np.abs(ps)
+        root = np.maximum(self.sd, 1e-6 * max(float(np.max(self.sd)), 1e-12))[:, None]
+        viscous = friction.viscous * speed
+        alpha = 0.5 * viscous * root
+        beta = 0.5 * viscous / root
+        eps = friction.sign_epsilon
+        if eps > 0.0:
+            A = speed / eps
+            h0 = friction.coulomb * np.tanh(A * root)
+            sech = 1.0 / np.cosh(np.minimum(A * root, 350.0))
+            slope = friction.coulomb * A * sech * sech / (2.0 * root)
+            alpha = alpha + h0 - slope * root * root
+            beta = beta + slope
+        return alpha, beta
+
     def compute_constraint_params(self, path, gridpoints):
         ps, a, b, c = self.terms(path, gridpoints)
         friction = self.dynamics.friction
-        if self.sd is None:
-            # Before any solution: the Coulomb level as if fast, no viscous term.
-            c = c + friction.coulomb * np.sign(ps)
-        else:
-            c = c + friction.torques(ps * self.sd[:, None])
+        sign = np.sign(ps)
+        if friction.sign_epsilon == 0.0:
+            c = c + friction.coulomb * sign
+        alpha, beta = self.friction_bound(ps)
+        pushing_up, pushing_down = sign > 0.0, sign < 0.0
         limits = self.dynamics.effort_limits
         limited = np.flatnonzero(np.isfinite(limits))
-        eye = np.eye(self.dof)[limited]
-        F = np.vstack([eye, -eye])
+        # w = [tau as the upper bounds see it, tau as the lower bounds see it].
+        b_w = np.concatenate([b + np.where(pushing_up, beta, 0.0),
+                              b - np.where(pushing_down, beta, 0.0)], axis=1)
+        c_w = np.concatenate([c + np.where(pushing_up, alpha, 0.0),
+                              c - np.where(pushing_down, alpha, 0.0)], axis=1)
+        a_w = np.concatenate([a, a], axis=1)
+        n = self.dof
+        F = np.zeros((2 * limited.size, 2 * n))
+        F[np.arange(limited.size), limited] = 1.0
+        F[limited.size + np.arange(limited.size), n + limited] = -1.0
         g = np.concatenate([limits[limited], limits[limited]])
-        return canlinear_colloc_to_interpolate(a, b, c, F, g, None, None, gridpoints,
+        return canlinear_colloc_to_interpolate(a_w, b_w, c_w, F, g, None, None, gridpoints,
                                                identical=True)
 
 
@@ -208,8 +253,11 @@ class Retimed:
         efforts: Their efforts, within the effort limits [N·m or N], shape (M, n).
         duration: Time from its first point to its last [s].
         stretch: The uniform stretch that closed the overshoot left by the
-            discretization and the friction estimate (1: none).
+            discretization and the friction estimate (1: none); for ``method``
+            'uniform', the whole stretch.
         solves: TOPP-RA solves run.
+        method: 'topp-ra', or 'uniform' when the uniform stretch (velocity limits
+            included) was faster than the checked TOPP-RA result.
     """
 
     trajectory: Trajectory
@@ -217,6 +265,7 @@ class Retimed:
     duration: float
     stretch: float
     solves: int
+    method: str
 
 
 class _Profile:
@@ -268,15 +317,22 @@ def _end_speeds(trajectory: Trajectory, no_faster_than_planned: bool, planned: f
 
 def time_optimal(dynamics: PathDynamics, trajectory: Trajectory,
                  no_faster_than_planned: bool = True, velocity_limits: bool = True,
-                 between_chunks: Optional[Callable[[], None]] = None) -> Retimed:
+                 between_chunks: Optional[Callable[[], None]] = None,
+                 split: Optional[EffortSplit] = None) -> Retimed:
     """Retime a trajectory's path as fast as the effort (and velocity) limits allow.
+
+    The friction is first taken at the uniform stretch's speed (sd = planned / time_scale),
+    then at each solution's. The result is never slower than the uniform stretch that also
+    fits the velocity limits: when the checked TOPP-RA result is (a friction estimate far
+    off), that stretch is handed out instead (``method`` 'uniform').
 
     Args:
         dynamics: The model's batched dynamics, limits and friction.
         trajectory: The trajectory (at least two points), in ``dynamics``' joint order.
-        no_faster_than_planned: Never run a part of the path faster than planned (sd <= 1).
+        no_faster_than_planned: Never run a part of the path faster than planned.
         velocity_limits: Respect the URDF velocity limits too.
         between_chunks: Called between batches of dynamics evaluations.
+        split: ``dynamics.split(trajectory)`` if already computed.
 
     Returns:
         The retimed trajectory: positions on the input's path, every point within the
@@ -287,6 +343,10 @@ def time_optimal(dynamics: PathDynamics, trajectory: Trajectory,
     """
     if trajectory.points < 2:
         raise RetimingError('a time-optimal retiming needs at least two points')
+    split = split if split is not None else dynamics.split(trajectory, between_chunks)
+    vmax = dynamics.velocity_limits if velocity_limits else np.full(dynamics.n, np.inf)
+    k = fit.time_scale(split, dynamics.effort_limits).k
+    uniform = _uniform(dynamics, trajectory, split, k, vmax) if math.isfinite(k) else None
     # The path runs over s in [0, 1] (s = (t - t_0) / duration): the planned path speed is
     # 1 / duration, and the solver's numbers are of the same size whatever the duration.
     duration = trajectory.duration
@@ -296,11 +356,49 @@ def time_optimal(dynamics: PathDynamics, trajectory: Trajectory,
     planned = 1.0 / duration
     path = HermitePath(normal)
     gridpoints = grid(normal.t)
-    vmax = dynamics.velocity_limits if velocity_limits else np.full(dynamics.n, np.inf)
     speed = _PathSpeed(vmax, planned if no_faster_than_planned else None, dynamics.n)
     ends = _end_speeds(trajectory, no_faster_than_planned, planned)
-    torque = _Torque(dynamics, None)
-    sd = None
+    sd = np.full(gridpoints.size, planned / k if math.isfinite(k) else planned)
+    solves = 0
+    result = None
+    for refinement in range(REFINEMENTS + 1):
+        found, more = _solve(dynamics, path, gridpoints, sd, speed, ends, between_chunks)
+        solves += more
+        if found is None:
+            break
+        try:
+            checked, over = _checked(dynamics, normal, trajectory.t[0], path,
+                                     _Profile(gridpoints, found), vmax, solves,
+                                     between_chunks)
+        except RetimingError:
+            if uniform is None and result is None:
+                raise
+            break
+        if result is None or checked.duration < result.duration:
+            result = checked
+        if checked.stretch <= REFINE_ABOVE or over.size == 0 or refinement == REFINEMENTS:
+            break
+        # The overshoot comes from between grid points (a pose where gravity nearly fills
+        # a limit, a torque peak): put grid points there and solve again.
+        finer = np.union1d(gridpoints, over[:REFINE_POINTS])
+        sd = np.interp(finer, gridpoints, found)
+        gridpoints = finer
+    if uniform is not None and (result is None or uniform.duration < result.duration):
+        return dataclasses.replace(uniform, solves=solves)
+    if result is None:
+        raise RetimingError('no time-optimal retiming of this path fits the effort and '
+                            'velocity limits (TOPP-RA found the path uncontrollable)')
+    return result
+
+
+def _solve(dynamics, path, gridpoints, sd, speed, ends, between_chunks):
+    """Solve TOPP-RA up to SOLVES times, friction bounded around each last solution.
+
+    Returns:
+        (sd on the grid, or None when no solve succeeded; solves run).
+    """
+    torque = _Torque(dynamics, sd)
+    found = None
     solves = 0
     for _ in range(SOLVES):
         torque.sd = sd
@@ -311,31 +409,44 @@ def time_optimal(dynamics: PathDynamics, trajectory: Trajectory,
             new = solver.compute_parameterization(start, end)[1]
             solves += 1
             if new is not None and np.isfinite(new).all():
-                ends = [(start, end)]
                 break
             new = None
         if between_chunks is not None:
             between_chunks()
         if new is None:
-            if sd is None:
-                raise RetimingError('no time-optimal retiming of this path fits the effort '
-                                    'and velocity limits (TOPP-RA found the path '
-                                    'uncontrollable)')
             break
-        converged = sd is not None and \
+        converged = found is not None and \
             np.max(np.abs(new - sd)) <= SOLVE_TOLERANCE * max(float(np.max(sd)), 1e-12)
-        sd = new
+        sd = found = new
         if converged:
             break
-    assert sd is not None  # the first solve either succeeds or raises
-    return _checked(dynamics, normal, trajectory.t[0], path, _Profile(gridpoints, sd), vmax,
-                    solves, between_chunks)
+    return found, solves
 
 
-def _checked(dynamics, normal, t0, path, profile, vmax, solves, between_chunks) -> Retimed:
-    """Sample the profile densely, stretch it until every sample fits; return the points.
+def _uniform(dynamics, trajectory, split, k, vmax) -> Optional[Retimed]:
+    """Return the uniform stretch that fits the effort and velocity limits (t_0 kept)."""
+    limited = np.isfinite(vmax)
+    k_v = float(np.max(np.abs(trajectory.qd[:, limited]) / vmax[limited])) \
+        if limited.any() else 0.0
+    stretch = max(k, k_v * (1.0 + fit.MARGIN) if k_v > 1.0 else 1.0)
+    try:
+        stretch, efforts = fit.fitted_efforts(split, dynamics.effort_limits, stretch)
+    except ValueError:
+        return None
+    t0 = trajectory.t[0]
+    points = Trajectory(trajectory.joints, t0 + stretch * (trajectory.t - t0), trajectory.q,
+                        trajectory.qd / stretch, trajectory.qdd / (stretch * stretch))
+    return Retimed(points, efforts, points.duration, stretch, 0, 'uniform')
+
+
+def _checked(dynamics, normal, t0, path, profile, vmax, solves, between_chunks):
+    """Sample the profile densely, stretch it until every sample fits.
 
     ``normal`` is the input on s in [0, 1]; the points start at the input's first time t0.
+
+    Returns:
+        (the :class:`Retimed` points, the s of the samples over a limit before the stretch,
+        worst first).
     """
     gridpoints = profile.s
     last = gridpoints.size - 2
@@ -357,23 +468,38 @@ def _checked(dynamics, normal, t0, path, profile, vmax, solves, between_chunks) 
     qdd = ps * sdd[:, None] + pss * (sd * sd)[:, None]
     dense = Trajectory(dynamics.joints, t, p, qd, qdd)
     split = dynamics.split(dense, between_chunks)
-    scale = fit.time_scale(split, dynamics.effort_limits)
-    if math.isinf(scale.k):
-        raise RetimingError('no retiming of this path fits: gravity, Coulomb friction and '
-                            f'payload alone exceed the limit of '
-                            f'{dynamics.joints[scale.joint]} on it')
+    limits = dynamics.effort_limits
     limited = np.isfinite(vmax)
-    k_v = float(np.max(np.abs(qd[:, limited]) / vmax[limited])) if limited.any() else 0.0
-    stretch = max(scale.k, k_v * (1.0 + fit.MARGIN) if k_v > 1.0 else 1.0)
-    try:
-        stretch, efforts = fit.fitted_efforts(split, dynamics.effort_limits, stretch)
-    except ValueError as err:
-        raise RetimingError(f'the retimed trajectory does not check within the limits: '
-                            f'{err}') from None
+    speeds = np.abs(qd[:, limited]) / vmax[limited] if limited.any() else np.zeros((t.size, 1))
+    k_v = float(np.max(speeds))
+    ratios = fit.limit_ratios(split.efforts(), limits)
+    worst = np.maximum(np.max(ratios, axis=1), np.max(speeds, axis=1))
+    over = s_all[np.argsort(-worst)[:int(np.count_nonzero(worst > 1.0))]]
+    # The smallest stretch (in steps of STRETCH_STEP) at which every sample fits; failing
+    # that, the time scale, from which on every stretch fits.
+    start = k_v * (1.0 + fit.MARGIN) if k_v > 1.0 else 1.0
+    stretch = efforts = None
+    for step in range(STRETCH_STEPS):
+        k = start * (1.0 + STRETCH_STEP) ** step
+        trial = split.efforts(k)
+        if (fit.limit_ratios(trial, limits) <= 1.0).all():
+            stretch, efforts = k, trial
+            break
+    if stretch is None:
+        scale = fit.time_scale(split, limits)
+        if math.isinf(scale.k):
+            raise RetimingError('no retiming of this path fits: gravity, Coulomb friction and '
+                                f'payload alone exceed the limit of '
+                                f'{dynamics.joints[scale.joint]} on it')
+        try:
+            stretch, efforts = fit.fitted_efforts(split, limits, max(scale.k, start))
+        except ValueError as err:
+            raise RetimingError(f'the retimed trajectory does not check within the limits: '
+                                f'{err}') from None
     count = s_out.size
     points = Trajectory(dynamics.joints, t0 + stretch * t[:count], p[:count],
                         qd[:count] / stretch, qdd[:count] / (stretch * stretch))
     if limited.any() and (np.abs(points.qd[:, limited]) > vmax[limited]).any():
         raise RetimingError('the retimed trajectory does not check within the velocity '
                             'limits')
-    return Retimed(points, efforts[:count], points.duration, stretch, solves)
+    return Retimed(points, efforts[:count], points.duration, stretch, solves, 'topp-ra'), over
