@@ -22,14 +22,18 @@
 ``retiming``
     The time-optimal retiming (TOPP-RA) of doc/examples/fast_move.yaml (29 points) and of
     a 5000-point trajectory, and the ratio of its duration to the uniform stretch's.
+``ratios``
+    That ratio on random rest-to-rest Panda moves (5 kg payload, the demo friction),
+    planned at 95 % of the velocity limits, that exceed an effort limit.
 ``pause``
     dynamics_node in this process, spun as ``dynamics_node`` spins it (runtime.spin's
     executor), fed joint_states at 1 kHz by a ``bench.traffic load`` process while a
     second process publishes 5000-point trajectories on ``~/trajectory``; the node's own
     ``~/torques`` publish times are recorded (its publisher wrapped), and the worst gap
     between two of them while a trajectory is processed is the pause, beside the worst gap
-    with no trajectory in the same run; the outputs' delay is from the trajectory's
-    arrival (the raw subscription's callback) to its ``~/trajectory_check``.
+    with no trajectory in the same run and the joint_states sent meanwhile (the load's own
+    stamps: it skips a period it woke too late for); the outputs' delay is from the
+    trajectory's arrival (the raw subscription's callback) to its ``~/trajectory_check``.
 
 Run: ``python -m bench.trajectory [--quick] [--json FILE]``; the helper role
 ``python -m bench.trajectory publish ...`` is the trajectory publisher.
@@ -41,6 +45,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 from bench.common import isolate
@@ -154,6 +159,46 @@ def retiming(quick):
     return rows
 
 
+def ratios(quick):
+    """Time-optimal over uniform-stretch durations on random loaded Panda moves."""
+    from manip_dynamics.core.trajectory import fit
+    from manip_dynamics.core.trajectory.points import Trajectory
+    from manip_dynamics.core.trajectory.retiming import time_optimal
+
+    rng = np.random.default_rng(4)
+    model, dynamics = panda(0.2)
+    lower, upper = model.position_limits
+    vmax = dynamics.velocity_limits
+    found = {'effort limits': [], 'effort and velocity limits': [],
+             'no faster than planned': []}
+    moves = 4 if quick else 12
+    while len(found['effort limits']) < moves:
+        qa = rng.uniform(0.7 * lower, 0.7 * upper)
+        qb = rng.uniform(0.7 * lower, 0.7 * upper)
+        # Planned at 95 % of the velocity limits (a quintic peaks at 1.875 x the mean).
+        duration = 1.875 * float(np.max(np.abs(qb - qa) / (0.95 * vmax)))
+        t = np.linspace(0.0, duration, 50)
+        s = t / duration
+        d = qb - qa
+        traj = Trajectory(model.joint_names, t,
+                          qa + (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5)[:, None] * d,
+                          ((30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / duration)[:, None] * d,
+                          ((60 * s - 180 * s ** 2 + 120 * s ** 3) / duration ** 2)[:, None]
+                          * d)
+        split = dynamics.split(traj)
+        k = fit.time_scale(split, dynamics.effort_limits).k
+        if not 1.0 < k < np.inf:
+            continue
+        uniform = k * traj.duration
+        for key, no_faster, velocity in (('effort limits', False, False),
+                                         ('effort and velocity limits', False, True),
+                                         ('no faster than planned', True, True)):
+            found[key].append(time_optimal(dynamics, traj, no_faster, velocity,
+                                           split=split).duration / uniform)
+    return {key: {'min': float(np.min(v)), 'median': float(np.median(v)),
+                  'max': float(np.max(v)), 'moves': len(v)} for key, v in found.items()}
+
+
 def publish(args):
     """Publish ``args.count`` trajectories of ``args.points`` points, ``args.every`` apart."""
     import rclpy
@@ -177,6 +222,7 @@ def publish(args):
             return 2
         time.sleep(0.01)
     print('ready', flush=True)
+    sys.stdin.readline()  # 'go': the load's measured window has opened
     time.sleep(args.delay)
     for _ in range(args.count):
         publisher.publish(raw)
@@ -209,18 +255,19 @@ def pause(quick):
                      Parameter('trajectory.retiming', value=retiming_mode)]
         node = DynamicsNode(context=context, namespace=namespace,
                             parameter_overrides=overrides)
-        torques, arrivals, checks = [], [], []
+        torques, stamps, arrivals, checks = [], [], [], []
         real = node.topics['~/torques'].publish
 
         def record(msg, real=real):
-            torques.append(time.perf_counter())
+            torques.append(time.time_ns())
+            stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
             real(msg)
         node.topics['~/torques'].publish = record
         feature = node.trajectory
         on_trajectory = feature.on_trajectory
 
         def arrive(raw, on_trajectory=on_trajectory):
-            arrivals.append(time.perf_counter())
+            arrivals.append(time.time_ns())
             on_trajectory(raw)
         feature.on_trajectory = arrive
         # The subscription holds the bound method resolved at creation: route it here.
@@ -230,26 +277,34 @@ def pause(quick):
         real_check = node.topics['~/trajectory_check'].publish
 
         def checked(msg, real_check=real_check):
-            checks.append(time.perf_counter())
+            checks.append(time.time_ns())
             real_check(msg)
         node.topics['~/trajectory_check'].publish = checked
         tmp = tempfile.mkdtemp()
-        # The publisher first (its start-up takes CPU), then the 1 kHz load.
+        # The publisher first (its start-up takes CPU), then the 1 kHz load; the publisher
+        # starts its clock when the load's measured window opens.
         sender = subprocess.Popen(
             [sys.executable, '-m', 'bench.trajectory', 'publish', '--topic',
              f'{namespace}/dynamics_node/trajectory', '--points', '5000', '--count',
-             str(count), '--delay', '3.0', '--every', '2.0'],
-            cwd=REPO, stdout=subprocess.PIPE, text=True)
+             str(count), '--delay', '1.0', '--every', '2.0'],
+            cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         if sender.stdout is None or sender.stdout.readline().strip() != 'ready':
             raise RuntimeError('the trajectory publisher did not start')
-        duration = 2.0 * count + 3.0
+        duration = 2.0 * count + 1.5
         load = subprocess.Popen(
             [sys.executable, '-m', 'bench.traffic', 'load', '--topic',
              f'{namespace}/joint_states', '--rate', '1000', '--duration', str(duration),
              '--warmup', '1.0', '--out', os.path.join(tmp, 'load.npz')],
-            cwd=REPO, stdout=subprocess.DEVNULL)
+            cwd=REPO, stdout=subprocess.PIPE, text=True)
+
+        def start_sender():
+            for line in load.stdout:
+                if line.strip() == 'measuring':
+                    sender.stdin.write('go\n')
+                    sender.stdin.flush()
+        threading.Thread(target=start_sender, daemon=True).start()
         try:
-            runtime_stop = time.monotonic() + duration + 10.0
+            runtime_stop = time.monotonic() + duration + 30.0
             runtime.spin(node, lambda: load.poll() is not None and sender.poll() is not None
                          or time.monotonic() > runtime_stop)
         finally:
@@ -257,23 +312,26 @@ def pause(quick):
             sender.wait(10)
             node.destroy_node()
             rclpy.try_shutdown(context=context)
-        t = np.array(torques)
-        gaps = np.diff(t)
+        t = np.array(torques, dtype=np.int64)
+        sent = np.load(os.path.join(tmp, 'load.npz'))['stamps']
+        gaps = np.diff(t) / 1e6
         busy = np.zeros(gaps.size, dtype=bool)
-        delays = []
+        sent_busy = 0
         for arrival, done in zip(arrivals, checks):
             busy |= (t[1:] > arrival) & (t[:-1] < done)
-            delays.append(done - arrival)
-        warm = t[1:] > t[0] + 1.0
-        quiet = warm & ~busy & (t[1:] < t[-1] - 0.5)
+            sent_busy += int(np.count_nonzero((sent > arrival) & (sent < done)))
+        served = np.array(stamps, dtype=np.int64)
+        served_busy = int(sum(np.count_nonzero((served > a) & (served < d))
+                              for a, d in zip(arrivals, checks)))
+        start = int(sent[0]) if sent.size else int(t[0])
+        quiet = (t[1:] > start) & ~busy & (t[1:] < t[-1] - 5e8)
         results.append({
             'retiming': retiming_mode, 'trajectories': len(checks), 'points': 5000,
-            'worst_pause_ms': 1e3 * float(gaps[busy].max()) if busy.any() else float('nan'),
-            'worst_quiet_gap_ms': 1e3 * float(gaps[quiet].max()) if quiet.any()
-            else float('nan'),
-            'outputs_after_ms': [1e3 * d for d in delays],
-            'torques_while_busy': int(busy.sum()),
-            'busy_ms': 1e3 * float(sum(delays)),
+            'worst_pause_ms': float(gaps[busy].max()) if busy.any() else float('nan'),
+            'worst_quiet_gap_ms': float(gaps[quiet].max()) if quiet.any() else float('nan'),
+            'outputs_after_ms': [(d - a) / 1e6 for a, d in zip(arrivals, checks)],
+            'sent_while_busy': sent_busy, 'torques_while_busy': served_busy,
+            'busy_ms': sum((d - a) / 1e6 for a, d in zip(arrivals, checks)),
             'load_1min': load_average()})
     return results
 
@@ -281,7 +339,7 @@ def pause(quick):
 def run(quick=False):
     """Run every trajectory benchmark; return a JSON-able dict."""
     return {'throughput': throughput(quick), 'retiming': retiming(quick),
-            'pause': pause(quick)}
+            'ratios': ratios(quick), 'pause': pause(quick)}
 
 
 def rows(results):
@@ -299,13 +357,18 @@ def rows(results):
                    f"{r['duration_s']:.3f} s = {r['ratio_to_uniform']:.2f} x the uniform "
                    f"stretch's {r['uniform_duration_s']:.3f} s (residual stretch "
                    f"{r['residual_stretch']:.4f}, {r['solves']} solves)")
+    for key, r in results.get('ratios', {}).items():
+        out.append(f"time-optimal / uniform-stretch duration, {r['moves']} random Panda "
+                   f"moves (5 kg, planned at 95 % of the velocity limits), {key}: {r['min']:.2f}-"
+                   f"{r['max']:.2f}, median {r['median']:.2f}")
     for r in results['pause']:
         delays = ', '.join(f'{d:.0f}' for d in r['outputs_after_ms'])
         out.append(f"~/torques at 1 kHz while {r['trajectories']} x {r['points']}-point "
                    f"trajectories are processed ({r['retiming']}): worst pause "
                    f"{r['worst_pause_ms']:.1f} ms (worst gap without: "
-                   f"{r['worst_quiet_gap_ms']:.1f} ms); {r['torques_while_busy']} ~/torques "
-                   f"in the {r['busy_ms']:.0f} ms of processing; outputs after {delays} ms")
+                   f"{r['worst_quiet_gap_ms']:.1f} ms); of the {r['sent_while_busy']} "
+                   f"joint_states sent in the {r['busy_ms']:.0f} ms of processing, "
+                   f"{r['torques_while_busy']} served; outputs after {delays} ms")
     return out
 
 

@@ -171,3 +171,33 @@ def test_bad_files_are_one_line(tmp_path, capsys):
                       '      retiming: fastest\n')
     status, _, err, _, _ = run(tmp_path, capsys, params=str(params))
     assert status == 2 and 'trajectory.retiming' in err
+
+
+NUMBER = re.compile(r'-?\d+(?:\.\d+)?(?:e-?\d+)?')
+
+
+def same_text(actual, documented):
+    """Say whether two outputs agree: the same words, numbers within 1e-6 relative."""
+    if NUMBER.sub('#', actual) != NUMBER.sub('#', documented):
+        return False
+    return all(abs(float(a) - float(b)) <= 1e-6 * max(1.0, abs(float(b)))
+               for a, b in zip(NUMBER.findall(actual), NUMBER.findall(documented)))
+
+
+@pytest.mark.parametrize('marker', ['uniform', 'time_optimal'])
+def test_the_worked_example_is_current(tmp_path, capsys, monkeypatch, marker):
+    """doc/trajectories.md shows what the tool prints for its example files."""
+    with open(os.path.join(REPO, 'doc', 'trajectories.md'), encoding='utf-8') as stream:
+        doc = stream.read()
+    block = re.search(rf'<!-- dynamics_trajectory example: {marker} -->\n```\n\$ (.*?)\n'
+                      r'(.*?)```', doc, re.S)
+    assert block, f'doc/trajectories.md has no {marker} example'
+    command, documented = block.group(1).split(), block.group(2)
+    assert command[0] == 'dynamics_trajectory'
+    for name in ('trajectory_params.yaml', 'fast_move.yaml'):
+        (tmp_path / name).write_text(open(os.path.join(EXAMPLES, name)).read())
+    monkeypatch.chdir(tmp_path)
+    dynamics_trajectory.main(command[1:])
+    actual = capsys.readouterr().out
+    assert same_text(actual, documented), f'doc/trajectories.md shows:\n{documented}\n' \
+        f'the tool prints:\n{actual}'
