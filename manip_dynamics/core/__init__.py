@@ -36,6 +36,8 @@
   the torque residual of quasi-static samples.
 * :mod:`~manip_dynamics.core.limits`: URDF effort limits, |tau| / limit, payload capacity.
 * :mod:`~manip_dynamics.core.acceleration`: joint accelerations from stamped velocities.
+* :mod:`~manip_dynamics.core.trajectory`: planned trajectories: their efforts, the check
+  against the effort limits, the uniform stretch and the time-optimal retiming that fit.
 * :mod:`~manip_dynamics.core.checks`: the identities checked on /diagnostics.
 * :mod:`~manip_dynamics.core.errors`: the one exception family.
 """

@@ -27,6 +27,9 @@ publishes them serialized. Between batches it sleeps briefly, and while it works
 interpreter's switch interval is :data:`SWITCH_INTERVAL_S`, so that the executor, which
 needs the GIL for every sample, waits for it no more than about that long.
 
+The time-optimal retiming's packages (toppra, scipy) are imported by the worker when the
+first trajectory asks for one, not with the node: they take seconds to import.
+
 Per trajectory: ``~/trajectory_efforts`` and ``~/trajectory_retimed`` (when there is a
 retiming) while someone subscribes to them, then ``~/trajectory_check`` always, last. At
 most :data:`QUEUE` trajectories wait; the oldest waiting one beyond that is answered

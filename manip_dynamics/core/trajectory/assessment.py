@@ -33,7 +33,6 @@ import numpy as np
 
 from manip_dynamics.core.errors import InvalidParameterError
 from manip_dynamics.core.trajectory import fit
-from manip_dynamics.core.trajectory import retiming as retiming_module
 from manip_dynamics.core.trajectory.efforts import PathDynamics
 from manip_dynamics.core.trajectory.points import Trajectory
 
@@ -120,6 +119,9 @@ def assess(dynamics: PathDynamics, trajectory: Trajectory, warn_ratio: float = 0
         if speed > 1.0:
             message += f'; exceeds a URDF velocity limit ({100.0 * speed:.1f} %)'
         if check.worst_ratio > 1.0 or speed > 1.0 or not no_faster_than_planned:
+            # toppra and scipy take seconds to import: only once a time-optimal retiming is
+            # asked for (in the node, on its worker thread).
+            from manip_dynamics.core.trajectory import retiming as retiming_module
             try:
                 result = retiming_module.time_optimal(dynamics, trajectory,
                                                       no_faster_than_planned, True,

@@ -53,8 +53,8 @@ from toppra.constraint import DiscretizationType
 from toppra.constraint.linear_constraint import canlinear_colloc_to_interpolate
 from toppra.constraint.linear_constraint import LinearConstraint
 from toppra.interpolator import AbstractGeometricPath
-# toppra imports its solver when a problem is first built: here instead, at start-up,
-# so that a node's first trajectory does not hold the GIL for the import.
+# toppra imports its solver when a problem is first built: here instead, with the rest of
+# toppra, so that it is not imported in the middle of a retiming.
 from toppra.solverwrapper import cy_seidel_solverwrapper  # noqa: F401
 
 from manip_dynamics.core.errors import DynamicsError
