@@ -22,6 +22,8 @@
   joint (checked against numpy means of the same samples), and nothing else.
 """
 
+import copy
+import re
 from unittest import mock
 
 import numpy as np
@@ -34,6 +36,9 @@ from test_hot_path import state
 from manip_dynamics.core.limits import effort_limits
 from manip_dynamics.core.limits import payload_capacity
 from manip_dynamics.node.payload_feature import FEED_PERIOD
+from payload_poses import messages
+from payload_poses import PayloadArm
+from payload_poses import SIX_POSES
 
 CAPACITY = '~/payload_capacity'
 
@@ -104,15 +109,15 @@ def test_capacity_message_is_reused_and_matches_the_core(context):  # noqa: F811
 
 
 def test_estimator_gets_10_ms_averages_of_full_effort_samples(context):  # noqa: F811
-    """1 kHz samples: one estimator call per 10 ms, with the means; partial efforts and
-    NaN efforts are left out; samples without velocity make a block's qd None."""
+    """1 kHz samples: one estimator call per 10 ms, with the means (of the qdd in tau too);
+    partial and NaN efforts are left out; samples without velocity make a block's qd None."""
     harness = Harness(context, subscribed=False)
     try:
         feed = harness.node.server.served.payload_feed
         rng = np.random.default_rng(9)
         calls = []
         with mock.patch.object(feed.estimator, 'add',
-                               lambda t, q, qd, r: calls.append((t, q, qd, r))):
+                               lambda t, q, qd, r, qdd: calls.append((t, q, qd, r, qdd))):
             kept = []
             for k in range(60):
                 stamp = divmod(int(round((5.0 + 7e-4 * k) * 1e9)), 10 ** 9)
@@ -137,8 +142,9 @@ def test_estimator_gets_10_ms_averages_of_full_effort_samples(context):  # noqa:
                 blocks.append([])
             blocks[-1].append(sample)
         assert len(calls) == len(blocks) == 4
-        for (t, q, qd, r), block in zip(calls, blocks):
+        for (t, q, qd, r, qdd), block in zip(calls, blocks):
             assert abs(t - np.mean([s[0] for s in block])) < 1e-9
+            assert np.array_equal(qdd, np.zeros(7))  # the qdd in tau: acceleration_source zero
             np.testing.assert_allclose(q, np.mean([s[1] for s in block], axis=0), atol=1e-12)
             np.testing.assert_allclose(r, np.mean([s[3] for s in block], axis=0), atol=1e-9)
             if any(s[2] is None for s in block):
@@ -148,3 +154,32 @@ def test_estimator_gets_10_ms_averages_of_full_effort_samples(context):  # noqa:
                                            atol=1e-12)
     finally:
         harness.close()
+
+
+def test_a_second_clock_on_joint_states_is_skipped_and_named(context):  # noqa: F811
+    """Two publishers 50 ms apart: the older clock's samples are skipped, so the payload is
+    still estimated from the other; a refusal names the skipped samples and their cause."""
+    arm = PayloadArm(1.2, [0.02, -0.01, 0.08], [0.0] * 6, seed=4)
+    samples = list(arm.tour(SIX_POSES, hold=1.5, move=0.6, rate=200.0))
+    for count, succeeds in ((len(samples), True), (40, False)):
+        harness = Harness(context, subscribed=False, friction__viscous=[0.0] * 7,
+                          friction__coulomb=[0.0] * 7)
+        try:
+            for msg in messages(samples[:count]):
+                harness.sample(msg)
+                second = copy.deepcopy(msg)
+                t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec - 0.05
+                second.header.stamp.sec, second.header.stamp.nanosec = \
+                    divmod(int(round(t * 1e9)), 10 ** 9)
+                harness.sample(second)
+            success, message = harness.node.payload.estimate()
+        finally:
+            harness.close()
+        if succeeds:
+            assert success, message
+            mass = float(re.search(r'mass ([0-9.]+) kg', message).group(1))
+            assert abs(mass - 1.2) < 0.01, message
+        else:
+            assert not success, message
+            assert '40 more were skipped and the estimator restarted 0 times because their ' \
+                'stamps went back (two publishers on joint_states' in message, message
