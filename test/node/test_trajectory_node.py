@@ -235,19 +235,13 @@ def test_the_payload_is_the_one_configured_at_arrival(node):
     assert_allclose(point.effort, light.compute(*args, friction=friction).tau, 1e-9, '0 kg')
 
 
-def test_the_hot_path_keeps_serving_during_a_5000_point_trajectory(node):
-    """Samples arriving at 1 kHz are served while the worker processes the trajectory."""
-    recorder = Recorder(node)
-    big = serialize_message(planned(duration=5.0, count=5000))
-    sample = state(PANDA_ARM, PANDA_A, np.zeros(7))
-    for _ in range(100):
-        node.sample(sample)
+def serve_at_1khz(node, sample, busy, limit=5.0):
+    """Serve joint_states arriving at 1 kHz (keep-last 5) while busy(): (served, arrived)."""
     arrived = served = 0
     start = time.monotonic()
-    recorder.feature.on_trajectory(big)
     next_arrival = start + 0.001
-    while recorder.feature.answered == 0 or not recorder.feature.idle():
-        assert time.monotonic() - start < 5.0, 'the outputs took more than 5 s'
+    while busy():
+        assert time.monotonic() - start < limit, 'the outputs took more than 5 s'
         now = time.monotonic()
         due = 0
         while next_arrival <= now:
@@ -258,10 +252,31 @@ def test_the_hot_path_keeps_serving_during_a_5000_point_trajectory(node):
             assert TORQUES in node.sample(sample)
             served += 1
         time.sleep(0.0002)
+    return served, arrived
+
+
+def test_the_hot_path_keeps_serving_during_a_5000_point_trajectory(node):
+    """Samples arriving at 1 kHz are served while the worker processes the trajectory.
+
+    Processing on the executor would serve none of them until it is done. The share served
+    is compared with the share served in a window without a trajectory just before, so that
+    a machine busy with other work does not decide the outcome.
+    """
+    recorder = Recorder(node)
+    big = serialize_message(planned(duration=5.0, count=5000))
+    sample = state(PANDA_ARM, PANDA_A, np.zeros(7))
+    for _ in range(100):
+        node.sample(sample)
+    end = time.monotonic() + 0.3
+    served0, arrived0 = serve_at_1khz(node, sample, lambda: time.monotonic() < end)
+    feature = recorder.feature
+    feature.on_trajectory(big)
+    served, arrived = serve_at_1khz(node, sample,
+                                    lambda: feature.answered == 0 or not feature.idle())
     assert arrived >= 20, 'the trajectory was processed too fast to tell anything'
-    # Processing on the executor would serve none of them until it is done; the margin
-    # below 1 is for a machine shared with other work (the scheduler's pauses).
-    assert served >= 0.5 * arrived, f'{served} of {arrived} samples served while it ran'
+    quiet = served0 / max(arrived0, 1)
+    assert served / arrived >= 0.5 * quiet, \
+        f'{served} of {arrived} samples served while it ran, {served0} of {arrived0} before'
     out = recorder.take()
     assert values(out[CHECK])['points'] == '5000' and len(out[EFFORTS].points) == 5000
 
