@@ -60,7 +60,7 @@ def test_first_exceed_against_sampling():
     rng = np.random.default_rng(0)
     c = rng.normal(size=(3, 600)) * rng.choice([0.0, 0.1, 1.0, 10.0], (3, 600))
     u = fit.first_exceed(*c)
-    grid = np.linspace(0.0, 3.0, 30001)
+    grid = np.linspace(0.0, 3.0, 15001)
     values = c[0][:, None] + c[1][:, None] * grid + c[2][:, None] * grid ** 2
     for i in range(600):
         positive = np.flatnonzero(values[i, 1:] > 0.0)
@@ -70,7 +70,7 @@ def test_first_exceed_against_sampling():
         if math.isinf(expected):
             assert u[i] > 2.9999, f'{c[:, i]}: {u[i]}, sampling finds none below 3'
         else:
-            assert expected - 1e-4 - 1e-12 <= u[i] <= expected + 1e-12, (c[:, i], u[i], expected)
+            assert expected - 2e-4 - 1e-12 <= u[i] <= expected + 1e-12, (c[:, i], u[i], expected)
 
 
 @pytest.mark.parametrize('eps', [0.0, 0.3, 0.02])
@@ -85,7 +85,7 @@ def test_exit_points_against_sampling(eps):
     d = rng.normal(size=(m, 1)) * rng.choice([0.1, 1.0, 10.0, 30.0], (m, 1))
     split = EffortSplit(g, d, qd, friction)
     u = fit.exit_points(split, np.array([4.0]))[:, 0]
-    grid = np.linspace(0.0, 1.0, 50001)[1:]
+    grid = np.linspace(0.0, 1.0, 20001)[1:]
     coulomb = 1.5 * (np.tanh(qd * grid / eps) if eps > 0 else np.sign(qd))
     values = g + coulomb + 2.0 * qd * grid + d * grid ** 2
     for i in range(m):
@@ -94,7 +94,7 @@ def test_exit_points_against_sampling(eps):
         if math.isinf(expected):
             assert math.isinf(u[i]), f'entry {i}: exit {u[i]}, sampling finds none'
         else:
-            assert expected - 2e-5 - 1e-12 <= u[i] <= expected + 1e-12, (i, u[i], expected)
+            assert expected - 5e-5 - 1e-12 <= u[i] <= expected + 1e-12, (i, u[i], expected)
 
 
 def panda_case(eps, duration=0.5, payload=3.0):

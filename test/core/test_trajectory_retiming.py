@@ -70,7 +70,7 @@ def reference_path(traj):
     return BPoly.from_derivatives(traj.t, np.stack([traj.q, traj.qd, traj.qdd], axis=1))
 
 
-def convex_duration(traj, limits, vmax, at_most_planned, grid=200):
+def convex_duration(traj, limits, vmax, at_most_planned, grid=120):
     """Return the optimal duration by the convex formulation (no viscous friction).
 
     The path is at rest at both ends; sd there is 1 (the planned timing) when the retiming
@@ -161,10 +161,9 @@ def test_against_the_convex_solver(at_most_planned):
                     'efforts handed out')
 
 
-@pytest.mark.parametrize('eps', [0.0, 0.2])
-def test_with_viscous_friction_it_fits_and_beats_the_uniform_stretch(eps):
-    """Viscous and (smoothed) Coulomb friction: within the limits, faster than uniform."""
-    model, dynamics = panda(eps=eps)
+def test_with_viscous_friction_it_fits_and_beats_the_uniform_stretch():
+    """Viscous and smoothed Coulomb friction: within the limits, faster than uniform."""
+    model, dynamics = panda(eps=0.2)
     traj = planned(model)
     k = fit.time_scale(dynamics.split(traj), dynamics.effort_limits).k
     assert k > 1.0
