@@ -116,6 +116,7 @@ class DynamicsNode(Node):
         self.server.use(served)
         self.payload = PayloadFeature(self, self.server, self.topics)
         self.trajectory = TrajectoryFeature(self, self.server, self.topics)
+        self.trajectory.preload(snapshot.trajectory.retiming)
         #: What ~/reset_estimator resets: a component registers a callback returning
         #: a phrase (see Resets); the external-torque estimate is the first.
         self.resets = Resets()

@@ -27,8 +27,12 @@ publishes them serialized. Between batches it sleeps briefly, and while it works
 interpreter's switch interval is :data:`SWITCH_INTERVAL_S`, so that the executor, which
 needs the GIL for every sample, waits for it no more than about that long.
 
-The time-optimal retiming's packages (toppra, scipy) are imported by the worker when the
-first trajectory asks for one, not with the node: they take seconds to import.
+The time-optimal retiming's packages (toppra, which imports scipy and matplotlib) take
+seconds to import and hold the GIL for up to ~0.15 s at a time meanwhile: they are
+imported at start-up when ``trajectory.retiming`` is ``time_optimal`` then
+(:meth:`TrajectoryFeature.preload`), else by the worker for the first trajectory that asks
+for a time-optimal retiming (that trajectory's outputs take those seconds longer, and the
+stream may pause that once).
 
 Per trajectory: ``~/trajectory_efforts`` and ``~/trajectory_retimed`` (when there is a
 retiming) while someone subscribes to them, then ``~/trajectory_check`` always, last. At
@@ -112,6 +116,12 @@ class TrajectoryFeature:
         self._thread: Optional[threading.Thread] = None
         self.received = 0
         self.answered = 0
+
+    @staticmethod
+    def preload(retiming: str) -> None:
+        """Import the time-optimal retiming now (before serving) if ``retiming`` asks for it."""
+        if retiming == 'time_optimal':
+            from manip_dynamics.core.trajectory import retiming as _  # noqa: F401
 
     # -- executor side ---------------------------------------------------------------------
 
