@@ -53,6 +53,7 @@ setup(
             'dynamics_demo = manip_dynamics.demo.launcher:main',
             'dynamics_identify = manip_dynamics.tools.entry:identify',
             'dynamics_excitation = manip_dynamics.tools.entry:excitation',
+            'dynamics_trajectory = manip_dynamics.tools.dynamics_trajectory:main',
         ],
     },
 )
