@@ -27,8 +27,10 @@ qdd = 0 and restarts the estimate from that sample.
 """
 
 import math
+from typing import Optional
 
 import numpy as np
+from numpy.typing import NDArray
 
 from manip_dynamics.core.values import number
 
@@ -41,27 +43,27 @@ class VelocityDifferentiator:
         cutoff_hz: Low-pass cutoff frequency f_c [Hz], > 0.
     """
 
-    def __init__(self, n, cutoff_hz):
+    def __init__(self, n: int, cutoff_hz: float) -> None:
         self.n = n
         self.set_cutoff(cutoff_hz)
         self.reset()
 
-    def set_cutoff(self, cutoff_hz):
+    def set_cutoff(self, cutoff_hz: float) -> None:
         """Change the cutoff [Hz] without losing the filter state."""
         cutoff = number('cutoff_hz', cutoff_hz, 'must be a finite frequency > 0 [Hz]',
                         lambda x: x > 0.0)
         self.cutoff_hz = cutoff
         self._tau = 1.0 / (2.0 * math.pi * cutoff)
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget the history: the next sample gives qdd = 0."""
-        self._t = None
-        self._qd = None
+        self._t: Optional[float] = None
+        self._qd: Optional[NDArray[np.float64]] = None
         self._qdd = np.zeros(self.n)
 
-    def update(self, t, qd):
+    def update(self, t: float, qd: NDArray[np.float64]) -> NDArray[np.float64]:
         """Feed the velocity qd [rad/s] stamped t [s]; return the filtered qdd (a copy)."""
-        if self._t is None or not t > self._t:
+        if self._t is None or self._qd is None or not t > self._t:
             self._t = t
             self._qd = np.array(qd, dtype=float)
             self._qdd = np.zeros(self.n)

@@ -19,10 +19,27 @@ central difference of B along qd (the seed's property, independent of how
 Pinocchio builds C).
 """
 
+from typing import TYPE_CHECKING
+from typing import TypedDict
+
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from manip_dynamics.core.model import DynamicsModel
 
 
-def model_checks(model, q, qd, eps=1e-6):
+class ModelChecks(TypedDict):
+    """What :func:`model_checks` finds at one state."""
+
+    b_min_eigenvalue: float
+    b_positive_definite: bool
+    skew_residual: float
+
+
+def model_checks(model: 'DynamicsModel', q: ArrayLike, qd: ArrayLike,
+                 eps: float = 1e-6) -> ModelChecks:
     """Check B(q) > 0 and Bdot - 2C skew at (q, qd).
 
     Returns:
@@ -43,12 +60,12 @@ def model_checks(model, q, qd, eps=1e-6):
     }
 
 
-def is_positive_definite(B, rtol=1e-12):
+def is_positive_definite(B: NDArray[np.float64], rtol: float = 1e-12) -> bool:
     """Say whether B is numerically positive definite (a Cholesky factor exists).
 
-    Cheap enough per state (one Cholesky factorization, about 3 µs for 7
-    joints): a False means forward dynamics, Lambda and anything else that
-    solves with B is meaningless at this state.
+    Cheap enough per state (one Cholesky factorization): a False means forward
+    dynamics, Lambda and anything else that solves with B is meaningless at this
+    state.
 
     Args:
         B: Symmetric matrix, e.g. B(q) [kg·m^2] (only its lower triangle is read).

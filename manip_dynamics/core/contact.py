@@ -31,6 +31,8 @@ from typing import Optional
 from typing import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import NonFiniteError
@@ -63,16 +65,26 @@ class ContactDetector:
             (0, 1], a negative or non-finite force threshold.
     """
 
-    def __init__(self, thresholds: Sequence[float], release_ratio: float = 0.5,
-                 force_threshold: float = 0.0, names: Optional[Sequence[str]] = None):
+    n: int
+    thresholds: NDArray[np.float64]
+    release_ratio: float
+    force_threshold: float
+    in_contact: bool
+    rising_edge: bool
+    falling_edge: bool
+    onset_joints: tuple[int, ...]
+    onset_force: bool
+
+    def __init__(self, thresholds: ArrayLike, release_ratio: float = 0.5,
+                 force_threshold: float = 0.0, names: Optional[Sequence[str]] = None) -> None:
         self.names = tuple(names) if names is not None else None
         self.configure(thresholds, release_ratio, force_threshold)
         self.onset_count = 0
-        self.last_onset = None
-        self.last_release = None
+        self.last_onset: Optional[float] = None
+        self.last_release: Optional[float] = None
         self.reset()
 
-    def configure(self, thresholds: Sequence[float], release_ratio: float = 0.5,
+    def configure(self, thresholds: ArrayLike, release_ratio: float = 0.5,
                   force_threshold: float = 0.0) -> None:
         """Set all levels at once (checked first: on error nothing changes); keeps the state.
 
@@ -106,7 +118,7 @@ class ContactDetector:
         return bool(self._on.any()) or self.force_threshold > 0.0
 
     @property
-    def onset_joint_names(self) -> tuple:
+    def onset_joint_names(self) -> tuple[str, ...]:
         """Names (or indices as strings, without names) of ``onset_joints``."""
         if self.names is None:
             return tuple(str(i) for i in self.onset_joints)
@@ -121,7 +133,8 @@ class ContactDetector:
         self.onset_force = False
         self._force_high = False
 
-    def update(self, tau_ext: np.ndarray, force=None, t: Optional[float] = None) -> bool:
+    def update(self, tau_ext: NDArray[np.float64], force: Optional[ArrayLike] = None,
+               t: Optional[float] = None) -> bool:
         """Feed one estimate; return whether the robot is in contact after it.
 
         Args:

@@ -23,27 +23,32 @@ between the two without a Python loop over joints, and checks the caller's vecto
 """
 
 import math
+from typing import Any
+from typing import Optional
+from typing import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 import pinocchio as pin
 
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import NonFiniteError
 
 
-def is_coordinate_joint(joint):
+def is_coordinate_joint(joint: Any) -> bool:
     """Say whether a Pinocchio joint model is usable as one generalized coordinate."""
     if joint.nv != 1:
         return False
     return joint.nq == 1 or is_continuous(joint)
 
 
-def is_continuous(joint):
+def is_continuous(joint: Any) -> bool:
     """Say whether a joint is an unbounded revolute joint (nq = 2: cos, sin)."""
     return joint.nq == 2 and joint.nv == 1
 
 
-def coordinate_map(model, joints):
+def coordinate_map(model: pin.Model, joints: Sequence[str]) -> dict[str, NDArray[np.intp]]:
     """Index arrays that turn per-joint scalars into Pinocchio's q and v.
 
     Returns:
@@ -53,7 +58,11 @@ def coordinate_map(model, joints):
         for continuous joints.
     """
     v_index = np.empty(len(joints), dtype=np.intp)
-    q_scalar, q_scalar_src, q_cos, q_sin, q_angle_src = [], [], [], [], []
+    q_scalar: list[int] = []
+    q_scalar_src: list[int] = []
+    q_cos: list[int] = []
+    q_sin: list[int] = []
+    q_angle_src: list[int] = []
     for i, name in enumerate(joints):
         joint = model.joints[model.getJointId(name)]
         v_index[i] = joint.idx_v
@@ -75,7 +84,8 @@ def coordinate_map(model, joints):
     }
 
 
-def position_limits(model, joints):
+def position_limits(model: pin.Model,
+                    joints: Sequence[str]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Return (lower, upper) position limits [rad or m] of ``joints`` (+-inf if none).
 
     Args:
@@ -108,7 +118,7 @@ class JointCoordinates:
         identity: True when the caller's order is Pinocchio's (no permutation needed).
     """
 
-    def __init__(self, model: pin.Model, joints):
+    def __init__(self, model: pin.Model, joints: Sequence[str]) -> None:
         self.joints = tuple(joints)
         self.n = len(self.joints)
         cmap = coordinate_map(model, self.joints)
@@ -126,7 +136,7 @@ class JointCoordinates:
         self._ones = np.ones(self.n)
         self._ones.flags.writeable = False
 
-    def vector(self, x, what):
+    def vector(self, x: Optional[ArrayLike], what: str) -> NDArray[np.float64]:
         """Return a checked per-joint vector as a float array (None stands for zeros).
 
         Raises:
@@ -143,7 +153,7 @@ class JointCoordinates:
             raise NonFiniteError(what, int(np.flatnonzero(~np.isfinite(x))[0]), self.joints)
         return x
 
-    def config(self, q):
+    def config(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return Pinocchio's configuration (size nq) for checked joint positions q.
 
         The array may be a buffer reused by the next call: copy it to keep it.
@@ -159,7 +169,7 @@ class JointCoordinates:
             qp[c['q_sin']] = np.sin(angle)
         return qp
 
-    def to_model(self, x):
+    def to_model(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return a per-joint vector in Pinocchio's v order."""
         if self.identity:
             return x
@@ -167,15 +177,15 @@ class JointCoordinates:
         out[self.perm] = x
         return out
 
-    def vec_out(self, x):
+    def vec_out(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return a Pinocchio-ordered vector in the caller's joint order."""
         return x if self.identity else x[self.perm]
 
-    def mat_out(self, X):
+    def mat_out(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return a Pinocchio-ordered n x n matrix in the caller's joint order."""
         return X if self.identity else X[self._ix]
 
-    def cols_out(self, X):
+    def cols_out(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return a matrix whose columns follow Pinocchio's v order with the caller's columns."""
         if X.ndim == 1:  # eigenpy hands a k x 1 matrix (one joint) back as a vector
             X = X.reshape(-1, 1)

@@ -21,6 +21,10 @@ offending name/value and the expectation, and build a message a user can act
 on without reading the source.
 """
 
+from typing import Iterable
+from typing import Optional
+from typing import Sequence
+
 
 class DynamicsError(ValueError):
     """Base class of every error raised by manip_dynamics."""
@@ -29,7 +33,7 @@ class DynamicsError(ValueError):
 class DimensionError(DynamicsError):
     """A vector or array has the wrong length."""
 
-    def __init__(self, what, got, expected):
+    def __init__(self, what: str, got: object, expected: object) -> None:
         self.what = what
         self.got = got
         self.expected = expected
@@ -39,7 +43,8 @@ class DimensionError(DynamicsError):
 class NonFiniteError(DynamicsError):
     """A value is NaN or infinite."""
 
-    def __init__(self, what, index=None, names=None):
+    def __init__(self, what: str, index: Optional[int] = None,
+                 names: Optional[Sequence[str]] = None) -> None:
         self.what = what
         self.index = index
         where = ''
@@ -55,7 +60,7 @@ class UnknownNameError(DynamicsError):
 
     kind = 'name'
 
-    def __init__(self, name, known, what=None):
+    def __init__(self, name: object, known: Iterable[str], what: Optional[str] = None) -> None:
         self.name = name
         self.known = list(known)
         shown = ', '.join(self.known[:40])
@@ -80,7 +85,7 @@ class UnknownFrameError(UnknownNameError):
 class InvalidParameterError(DynamicsError):
     """A configuration value is out of its allowed range or malformed."""
 
-    def __init__(self, name, value, expected):
+    def __init__(self, name: str, value: object, expected: str) -> None:
         self.name = name
         self.value = value
         self.expected = expected
@@ -90,7 +95,7 @@ class InvalidParameterError(DynamicsError):
 class UnsupportedJointError(DynamicsError):
     """A selected joint is not a 1-DoF revolute, continuous or prismatic joint."""
 
-    def __init__(self, name, kind):
+    def __init__(self, name: str, kind: str) -> None:
         self.name = name
         super().__init__(
             f"joint '{name}' of type {kind} is not supported as a generalized "
@@ -100,7 +105,7 @@ class UnsupportedJointError(DynamicsError):
 class ModelLoadError(DynamicsError):
     """The robot model could not be loaded (missing file, bad URDF, unknown robot)."""
 
-    def __init__(self, source, reason):
+    def __init__(self, source: str, reason: str) -> None:
         self.source = source
         self.reason = reason
         super().__init__(f'cannot load robot model from {source}: {reason}')
@@ -109,11 +114,12 @@ class ModelLoadError(DynamicsError):
 class MissingJointError(DynamicsError):
     """A message lacks a configured joint, names a joint twice, or an unknown one."""
 
-    def __init__(self, what, missing=(), duplicate=(), unknown=()):
+    def __init__(self, what: str, missing: Iterable[str] = (), duplicate: Iterable[str] = (),
+                 unknown: Iterable[str] = ()) -> None:
         self.missing = list(missing)
         self.duplicate = list(duplicate)
         self.unknown = list(unknown)
-        parts = []
+        parts: list[str] = []
         if self.missing:
             parts.append(f'missing joint(s) {self.missing}')
         if self.duplicate:
@@ -126,7 +132,7 @@ class MissingJointError(DynamicsError):
 class ForeignSampleError(DynamicsError):
     """A message carries none of the configured joints (another device's joint states)."""
 
-    def __init__(self, what):
+    def __init__(self, what: str) -> None:
         super().__init__(f'{what}: none of the configured joints')
 
 
@@ -138,7 +144,7 @@ class SampleError(DynamicsError):
         reason: The /diagnostics counter it adds to (``rejected.<reason>``).
     """
 
-    def __init__(self, text, reason='length_mismatch'):
+    def __init__(self, text: str, reason: str = 'length_mismatch') -> None:
         self.reason = reason
         super().__init__(text)
 
@@ -155,7 +161,7 @@ class UrdfError(ModelLoadError):
         name: The offending link or joint.
     """
 
-    def __init__(self, source, kind, name, reason):
+    def __init__(self, source: str, kind: str, name: str, reason: str) -> None:
         self.kind = kind
         self.name = name
         super().__init__(source, f"{kind} '{name}': {reason}")
@@ -170,7 +176,8 @@ class ModelTooLargeError(ModelLoadError):
         limit: The largest size accepted.
     """
 
-    def __init__(self, source, what, found, limit, constant, hint=''):
+    def __init__(self, source: str, what: str, found: int, limit: int, constant: str,
+                 hint: str = '') -> None:
         self.what = what
         self.found = found
         self.limit = limit
@@ -187,7 +194,8 @@ class SingularInertiaError(ModelLoadError):
         links: The massless links those joints move.
     """
 
-    def __init__(self, source, joints, links, reason):
+    def __init__(self, source: str, joints: Iterable[str], links: Iterable[str],
+                 reason: str) -> None:
         self.joints = list(joints)
         self.links = list(links)
         super().__init__(source, reason)
@@ -201,7 +209,7 @@ class MimicJointError(InvalidParameterError):
         master: The joint it mimics.
     """
 
-    def __init__(self, mimic, master, joints, expected):
+    def __init__(self, mimic: str, master: str, joints: Iterable[str], expected: str) -> None:
         self.mimic = mimic
         self.master = master
         super().__init__('joints', list(joints), expected)
@@ -214,7 +222,8 @@ class AmbiguousChainError(InvalidParameterError):
         chains: (joints, from link, to link) of each serial chain of the tree.
     """
 
-    def __init__(self, source, chains, expected):
+    def __init__(self, source: str, chains: Iterable[tuple[list[str], str, str]],
+                 expected: str) -> None:
         self.source = source
         self.chains = list(chains)
         super().__init__('joints', [], expected)

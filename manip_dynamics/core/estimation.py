@@ -25,15 +25,29 @@ The wrench that explains tau_ext is :func:`manip_dynamics.core.wrench_estimate.e
 (damped least squares, or the directions it cannot see).
 """
 
+from typing import Optional
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 import pinocchio as pin
 
+from manip_dynamics.core.frames import Frame
+from manip_dynamics.core.friction import Friction
+from manip_dynamics.core.terms import DynamicsTerms
 from manip_dynamics.core.wrench import as_wrench
 from manip_dynamics.core.wrench import end_effector_jacobian
 from manip_dynamics.core.wrench import to_base_axes
 
+if TYPE_CHECKING:
+    from manip_dynamics.core.model import DynamicsModel
 
-def forward_dynamics(model, q, qd, tau, h_e=None, wrench_frame=None, friction=None):
+
+def forward_dynamics(model: 'DynamicsModel', q: ArrayLike, qd: Optional[ArrayLike],
+                     tau: ArrayLike, h_e: Optional[ArrayLike] = None,
+                     wrench_frame: Optional[Frame] = None,
+                     friction: Optional[Friction] = None) -> NDArray[np.float64]:
     """Return qdd = B^-1 (tau - C qd - F_v qd - F_s sign(qd) - g - J^T h_e), by ABA.
 
     Args:
@@ -64,7 +78,10 @@ def forward_dynamics(model, q, qd, tau, h_e=None, wrench_frame=None, friction=No
     return coords.vec_out(np.asarray(qdd)).copy()
 
 
-def task_space_inertia(model, q, B=None, J=None, rcond=1e-6):
+def task_space_inertia(model: 'DynamicsModel', q: ArrayLike,
+                       B: Optional[NDArray[np.float64]] = None,
+                       J: Optional[NDArray[np.float64]] = None,
+                       rcond: float = 1e-6) -> Optional[NDArray[np.float64]]:
     """Return the operational-space inertia Lambda = (J B^-1 J^T)^-1, or None.
 
     Args:
@@ -92,7 +109,8 @@ def task_space_inertia(model, q, B=None, J=None, rcond=1e-6):
     return 0.5 * (Lambda + Lambda.T)
 
 
-def external_torques(tau_measured, terms, out=None):
+def external_torques(tau_measured: ArrayLike, terms: DynamicsTerms,
+                     out: Optional[NDArray[np.float64]] = None) -> NDArray[np.float64]:
     """Return the inverse-dynamics residual tau_ext = tau_meas - tau [N·m].
 
     tau is the model's torque at the sample, B qdd + C qd + F_v qd + F_s sign(qd) + g

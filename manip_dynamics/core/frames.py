@@ -14,10 +14,16 @@
 
 """The frames of a model by name: what a wrench's ``frame_id`` or a Jacobian may name."""
 
+from typing import Optional
+from typing import Union
+
 import numpy as np
 import pinocchio as pin
 
 from manip_dynamics.core.errors import UnknownFrameError
+
+#: A frame of the model, by name or by Pinocchio frame id.
+Frame = Union[str, int]
 
 
 class FrameIndex:
@@ -33,7 +39,7 @@ class FrameIndex:
             (a wrench given in their axes needs no rotation).
     """
 
-    def __init__(self, model: pin.Model, base_frame: str):
+    def __init__(self, model: pin.Model, base_frame: str) -> None:
         self._ids = {f.name: i for i, f in enumerate(model.frames)}
         self._count = len(model.frames)
         self._base = self._ids[base_frame]
@@ -42,7 +48,7 @@ class FrameIndex:
             i for i, f in enumerate(model.frames)
             if f.parentJoint == 0 and np.allclose(f.placement.rotation, np.eye(3)))
 
-    def id(self, name, what='frame') -> int:
+    def id(self, name: Frame, what: str = 'frame') -> int:
         """Return the id of a frame given by name (or id); raise UnknownFrameError."""
         if isinstance(name, (int, np.integer)) and 0 <= name < self._count:
             return int(name)
@@ -51,6 +57,6 @@ class FrameIndex:
             raise UnknownFrameError(name, self._ids, what)
         return fid
 
-    def wrench_frame(self, frame=None) -> int:
+    def wrench_frame(self, frame: Optional[Frame] = None) -> int:
         """Return the id of the frame a wrench's axes are given in (None: the base)."""
         return self._base if frame is None else self.id(frame, 'wrench frame')

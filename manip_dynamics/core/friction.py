@@ -21,14 +21,20 @@ into ``tanh(qd / sign_epsilon)`` (a velocity [rad/s or m/s]); 0 keeps the
 exact sign, with sign(0) = 0.
 """
 
+from typing import Optional
+from typing import Sequence
+
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import InvalidParameterError
 from manip_dynamics.core.values import number
 
 
-def as_coefficients(name, values, n, names=None):
+def as_coefficients(name: str, values: ArrayLike, n: int,
+                    names: Optional[Sequence[str]] = None) -> NDArray[np.float64]:
     """Validate a per-joint, non-negative, finite coefficient array.
 
     Args:
@@ -71,7 +77,8 @@ class Friction:
 
     __slots__ = ('viscous', 'coulomb', 'sign_epsilon', 'n', '_active')
 
-    def __init__(self, viscous, coulomb, sign_epsilon=0.0, names=None):
+    def __init__(self, viscous: ArrayLike, coulomb: ArrayLike, sign_epsilon: float = 0.0,
+                 names: Optional[Sequence[str]] = None) -> None:
         n = len(names) if names is not None else np.size(viscous)
         self.n = n
         self.viscous = as_coefficients('friction.viscous', viscous, n, names)
@@ -83,16 +90,17 @@ class Friction:
         self._active = bool(self.viscous.any() or self.coulomb.any())
 
     @classmethod
-    def zero(cls, n):
+    def zero(cls, n: int) -> 'Friction':
         """Return friction-free coefficients for n joints."""
         return cls(np.zeros(n), np.zeros(n))
 
     @property
-    def active(self):
+    def active(self) -> bool:
         """True when any coefficient is non-zero."""
         return self._active
 
-    def torques(self, qd, out=None):
+    def torques(self, qd: NDArray[np.float64],
+                out: Optional[NDArray[np.float64]] = None) -> NDArray[np.float64]:
         """Return F_v qd + F_s sign(qd) [N·m]: a new array of length n, or ``out`` filled.
 
         Args:
@@ -120,11 +128,11 @@ class Friction:
         out += self.viscous * qd
         return out
 
-    def __eq__(self, other):
+    def __eq__(self, other: object) -> bool:
         return (isinstance(other, Friction) and self.sign_epsilon == other.sign_epsilon
                 and np.array_equal(self.viscous, other.viscous)
                 and np.array_equal(self.coulomb, other.coulomb))
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return (f'Friction(viscous={self.viscous.tolist()}, coulomb={self.coulomb.tolist()}, '
                 f'sign_epsilon={self.sign_epsilon})')

@@ -32,16 +32,24 @@ the end-effector Jacobian in base axes, g0 the model's gravity). g(q)
 includes everything the model carries (links, configured payload).
 """
 
+from typing import Optional
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import NonFiniteError
+
+if TYPE_CHECKING:
+    from manip_dynamics.core.model import DynamicsModel
 
 #: |a_i| below this [N·m/kg] means a point mass at the end effector does not load joint i.
 UNLOADED = 1e-9
 
 
-def effort_limits(model) -> np.ndarray:
+def effort_limits(model: 'DynamicsModel') -> NDArray[np.float64]:
     """Return the effort limits of a DynamicsModel's joints, in its joint order.
 
     Args:
@@ -59,7 +67,7 @@ def effort_limits(model) -> np.ndarray:
     return limits
 
 
-def _as_limits(limits, n):
+def _as_limits(limits: ArrayLike, n: int) -> NDArray[np.float64]:
     limits = np.asarray(limits, dtype=float).reshape(-1)
     if limits.size != n:
         raise DimensionError('effort limits', limits.size, n)
@@ -68,7 +76,7 @@ def _as_limits(limits, n):
     return limits
 
 
-def limit_ratio(tau, limits) -> np.ndarray:
+def limit_ratio(tau: ArrayLike, limits: ArrayLike) -> NDArray[np.float64]:
     """Return |tau| / limit per joint: 1 is at the limit; 0 where the limit is +inf.
 
     Args:
@@ -83,7 +91,7 @@ def limit_ratio(tau, limits) -> np.ndarray:
     return ratio
 
 
-def torques_per_kilogram(model, q) -> np.ndarray:
+def torques_per_kilogram(model: 'DynamicsModel', q: ArrayLike) -> NDArray[np.float64]:
     """Return a(q) = -J_P(q)^T g0: joint torques per kg of a point mass at the EE origin.
 
     Args:
@@ -97,11 +105,12 @@ def torques_per_kilogram(model, q) -> np.ndarray:
     return _per_kilogram(model.jacobian(q), model.gravity)
 
 
-def _per_kilogram(J, g0):
+def _per_kilogram(J: ArrayLike, g0: ArrayLike) -> NDArray[np.float64]:
     return -np.asarray(J)[:3].T @ np.asarray(g0, dtype=float)
 
 
-def capacity_per_joint(model, q, limits=None) -> np.ndarray:
+def capacity_per_joint(model: 'DynamicsModel', q: ArrayLike,
+                       limits: Optional[ArrayLike] = None) -> NDArray[np.float64]:
     """Return, per joint, the largest extra point mass at the EE origin it can hold at q.
 
     Joint i holds m >= 0 while |g_i(q) + m a_i(q)| <= L_i. The entry is 0 if
@@ -122,7 +131,8 @@ def capacity_per_joint(model, q, limits=None) -> np.ndarray:
                                limits)
 
 
-def capacity_from_terms(g, J, g0, limits) -> np.ndarray:
+def capacity_from_terms(g: ArrayLike, J: ArrayLike, g0: ArrayLike,
+                        limits: ArrayLike) -> NDArray[np.float64]:
     """Return :func:`capacity_per_joint` from terms already computed at the pose.
 
     For a caller that has g(q) and the end-effector Jacobian at hand (the node's
@@ -152,7 +162,8 @@ def capacity_from_terms(g, J, g0, limits) -> np.ndarray:
     return np.maximum(capacity, 0.0, out=capacity)
 
 
-def payload_capacity(model, q, limits=None) -> float:
+def payload_capacity(model: 'DynamicsModel', q: ArrayLike,
+                     limits: Optional[ArrayLike] = None) -> float:
     """Return the largest extra point mass [kg] at the EE origin the joints hold at q.
 
     The minimum over joints of :func:`capacity_per_joint` (its argmin is the

@@ -28,9 +28,17 @@ position is its angle [rad] (see :mod:`manip_dynamics.core.coordinates`).
 A model is not thread-safe: it reuses one Data object, so use one model per thread.
 """
 
+import os
 import types
+from typing import Any
+from typing import Mapping
+from typing import Optional
+from typing import Sequence
+from typing import Union
 
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 import pinocchio as pin
 
 from manip_dynamics.core import estimation
@@ -38,8 +46,11 @@ from manip_dynamics.core import robot_model
 from manip_dynamics.core import terms as terms_module
 from manip_dynamics.core.coordinates import JointCoordinates
 from manip_dynamics.core.coordinates import position_limits
+from manip_dynamics.core.frames import Frame
 from manip_dynamics.core.frames import FrameIndex
 from manip_dynamics.core.friction import as_coefficients
+from manip_dynamics.core.friction import Friction
+from manip_dynamics.core.payload import Payload
 from manip_dynamics.core.payload import PayloadMount
 from manip_dynamics.core.terms import DynamicsTerms
 from manip_dynamics.core.terms import FULL_PLAN
@@ -52,7 +63,7 @@ __all__ = ['DEFAULT_GRAVITY', 'DynamicsModel', 'DynamicsTerms', 'TermPlan', 'as_
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 
 
-def as_gravity(g0, what='gravity'):
+def as_gravity(g0: ArrayLike, what: str = 'gravity') -> NDArray[np.float64]:
     """Check a gravity vector g0 [m/s^2] in base axes and return it as a float array.
 
     Raises:
@@ -70,9 +81,11 @@ class DynamicsModel:
     :meth:`from_urdf`.
     """
 
-    def __init__(self, urdf, source='robot_description', joints=None,
-                 locked_joint_positions=None, gravity=DEFAULT_GRAVITY, armature=None,
-                 end_effector_frame=None):
+    def __init__(self, urdf: str, source: str = 'robot_description',
+                 joints: Optional[Sequence[str]] = None,
+                 locked_joint_positions: Optional[Mapping[str, float]] = None,
+                 gravity: ArrayLike = DEFAULT_GRAVITY, armature: Optional[ArrayLike] = None,
+                 end_effector_frame: Optional[Frame] = None) -> None:
         robot = robot_model.load_robot(urdf, source, joints, locked_joint_positions,
                                        end_effector_frame, armature)
         joints = robot.joints
@@ -94,7 +107,7 @@ class DynamicsModel:
     # -- construction -----------------------------------------------------------------
 
     @classmethod
-    def from_urdf(cls, urdf, **options) -> 'DynamicsModel':
+    def from_urdf(cls, urdf: str, **options: Any) -> 'DynamicsModel':
         """Build from URDF text (e.g. a robot_description string).
 
         Keyword Args:
@@ -108,12 +121,13 @@ class DynamicsModel:
         return cls(urdf, 'robot_description', **options)
 
     @classmethod
-    def from_urdf_file(cls, path, **options) -> 'DynamicsModel':
+    def from_urdf_file(cls, path: Union[str, 'os.PathLike[str]'],
+                       **options: Any) -> 'DynamicsModel':
         """Build from a URDF file path; see :meth:`from_urdf` for options."""
         return cls(robot_model.urdf_from_file(path), f"urdf file '{path}'", **options)
 
     @classmethod
-    def from_robot_name(cls, name, **options) -> 'DynamicsModel':
+    def from_robot_name(cls, name: str, **options: Any) -> 'DynamicsModel':
         """Build from an example-robot-data robot name (e.g. 'panda', 'ur5')."""
         path = robot_model.urdf_path_from_robot_name(name)
         return cls(robot_model.urdf_from_file(path), f"robot_model '{name}'", **options)
@@ -126,7 +140,7 @@ class DynamicsModel:
         return self._n
 
     @property
-    def joint_names(self) -> tuple:
+    def joint_names(self) -> tuple[str, ...]:
         """Joint names in the order of every vector and matrix row/column."""
         return self._joints
 
@@ -141,7 +155,7 @@ class DynamicsModel:
         return self._ee_name
 
     @property
-    def locked_joint_positions(self):
+    def locked_joint_positions(self) -> Mapping[str, float]:
         """Position [rad or m] of every locked joint (mimic joints included), by name."""
         return self._locked
 
@@ -151,7 +165,7 @@ class DynamicsModel:
         return self._ee_frame
 
     @property
-    def joints_not_moving_end_effector(self) -> tuple:
+    def joints_not_moving_end_effector(self) -> tuple[str, ...]:
         """The joints (in joint order) on no path from the base to the end effector.
 
         Their Jacobian columns are zero at every q: a wrench or payload at the end
@@ -164,12 +178,12 @@ class DynamicsModel:
         return tuple(name for name in self._joints if pm.getJointId(name) not in supports)
 
     @property
-    def base_aligned_frames(self) -> frozenset:
+    def base_aligned_frames(self) -> frozenset[int]:
         """Ids of the frames fixed to the base with the base's orientation."""
         return self.frames.base_aligned
 
     @property
-    def frame_names(self) -> tuple:
+    def frame_names(self) -> tuple[str, ...]:
         """Every frame name of the model (links, joints, fixed frames)."""
         return self.frames.names
 
@@ -184,48 +198,50 @@ class DynamicsModel:
         return self._data
 
     @property
-    def position_limits(self):
+    def position_limits(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(lower, upper) joint position limits [rad or m] in joint order (+-inf if none)."""
         return position_limits(self._model, self._joints)
 
     @property
-    def gravity(self) -> np.ndarray:
+    def gravity(self) -> NDArray[np.float64]:
         """Gravity acceleration g0 in base axes [m/s^2] (a copy)."""
         return self._model.gravity.linear.copy()
 
     @gravity.setter
-    def gravity(self, g0):
+    def gravity(self, g0: ArrayLike) -> None:
         self._model.gravity = pin.Motion(as_gravity(g0), np.zeros(3))
 
     @property
-    def armature(self) -> np.ndarray:
+    def armature(self) -> NDArray[np.float64]:
         """Reflected motor inertia per joint [kg·m^2], added to B's diagonal (a copy)."""
         return self._model.armature[self.coordinates.perm].copy()
 
     @armature.setter
-    def armature(self, values):
+    def armature(self, values: ArrayLike) -> None:
         values = as_coefficients('armature', values, self._n, self._joints)
         armature = self._model.armature.copy()
         armature[self.coordinates.perm] = values
         self._model.armature = armature
 
-    def frame_id(self, name, what='frame') -> int:
+    def frame_id(self, name: Frame, what: str = 'frame') -> int:
         """Return the Pinocchio id of a frame name; raise UnknownFrameError if absent."""
         return self.frames.id(name, what)
 
-    def wrench_frame_id(self, frame=None) -> int:
+    def wrench_frame_id(self, frame: Optional[Frame] = None) -> int:
         """Return the id of the frame a wrench's axes are given in (None: the base)."""
         return self.frames.wrench_frame(frame)
 
-    def configuration(self, q) -> np.ndarray:
+    def configuration(self, q: ArrayLike) -> NDArray[np.float64]:
         """Return Pinocchio's configuration vector (size nq) for joint positions q."""
         coords = self.coordinates
         return coords.config(coords.vector(q, 'q')).copy()
 
     # -- terms ------------------------------------------------------------------------
 
-    def compute(self, q, qd=None, qdd=None, h_e=None, wrench_frame=None,
-                friction=None) -> DynamicsTerms:
+    def compute(self, q: ArrayLike, qd: Optional[ArrayLike] = None,
+                qdd: Optional[ArrayLike] = None, h_e: Optional[ArrayLike] = None,
+                wrench_frame: Optional[Frame] = None,
+                friction: Optional[Friction] = None) -> DynamicsTerms:
         """Compute every term of the equation of motion at (q, qd, qdd, h_e).
 
         Args:
@@ -247,8 +263,11 @@ class DynamicsModel:
         return self.compute_into(DynamicsTerms.empty(self._n), q, qd, qdd, h_e, wrench_frame,
                                  friction)
 
-    def compute_into(self, out, q, qd=None, qdd=None, h_e=None, wrench_frame=None,
-                     friction=None, plan=FULL_PLAN) -> DynamicsTerms:
+    def compute_into(self, out: DynamicsTerms, q: ArrayLike, qd: Optional[ArrayLike] = None,
+                     qdd: Optional[ArrayLike] = None, h_e: Optional[ArrayLike] = None,
+                     wrench_frame: Optional[Frame] = None,
+                     friction: Optional[Friction] = None,
+                     plan: TermPlan = FULL_PLAN) -> DynamicsTerms:
         """Compute the terms of ``plan`` (default all) like :meth:`compute`, into ``out``.
 
         See :func:`manip_dynamics.core.terms.compute_into`: ``out``'s arrays (from
@@ -260,32 +279,32 @@ class DynamicsModel:
         return terms_module.compute_into(self, out, q, qd, qdd, h_e, wrench_frame, friction,
                                          plan)
 
-    def inertia(self, q) -> np.ndarray:
+    def inertia(self, q: ArrayLike) -> NDArray[np.float64]:
         """Return B(q) [kg·m^2] in joint order."""
         coords = self.coordinates
         qp = coords.config(coords.vector(q, 'q'))
         return coords.mat_out(pin.crba(self._model, self._data, qp))
 
-    def coriolis_matrix(self, q, qd) -> np.ndarray:
+    def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
         """Return C(q, qd) (Christoffel symbols of the first kind) in joint order."""
         coords = self.coordinates
         qp = coords.config(coords.vector(q, 'q'))
         v = coords.to_model(coords.vector(qd, 'qd'))
         return coords.mat_out(pin.computeCoriolisMatrix(self._model, self._data, qp, v))
 
-    def gravity_torques(self, q) -> np.ndarray:
+    def gravity_torques(self, q: ArrayLike) -> NDArray[np.float64]:
         """Return g(q) [N·m] in joint order."""
         coords = self.coordinates
         qp = coords.config(coords.vector(q, 'q'))
         return coords.vec_out(pin.computeGeneralizedGravity(self._model, self._data, qp))
 
-    def potential_energy(self, q) -> float:
+    def potential_energy(self, q: ArrayLike) -> float:
         """Return U(q) = -sum_i m_i g0^T p_li [J]."""
         coords = self.coordinates
         qp = coords.config(coords.vector(q, 'q'))
         return float(pin.computePotentialEnergy(self._model, self._data, qp))
 
-    def jacobian(self, q, frame=None) -> np.ndarray:
+    def jacobian(self, q: ArrayLike, frame: Optional[Frame] = None) -> NDArray[np.float64]:
         """Return the geometric Jacobian [J_P; J_O] of a frame in base axes (6 x n).
 
         Args:
@@ -298,7 +317,8 @@ class DynamicsModel:
         J = pin.computeFrameJacobian(self._model, self._data, qp, fid, LWA)
         return coords.cols_out(J)
 
-    def frame_placement(self, q, frame):
+    def frame_placement(self, q: ArrayLike,
+                        frame: Frame) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Return (R, p): orientation and origin of a frame in the base frame at q."""
         fid = self.frames.id(frame)
         coords = self.coordinates
@@ -310,7 +330,7 @@ class DynamicsModel:
     # -- payload, forward dynamics, task space ------------------------------------------
 
     @property
-    def payload(self):
+    def payload(self) -> Payload:
         """The attached payload: (mass [kg], com [m], inertia [kg·m^2]), zeros if none.
 
         A :class:`~manip_dynamics.core.payload.Payload`; com and inertia in the
@@ -318,7 +338,8 @@ class DynamicsModel:
         """
         return self._mount.payload
 
-    def set_payload(self, mass, com=(0.0, 0.0, 0.0), inertia=(0.0,) * 6):
+    def set_payload(self, mass: float, com: ArrayLike = (0.0, 0.0, 0.0),
+                    inertia: ArrayLike = (0.0,) * 6) -> None:
         """Attach a payload to the end-effector body, replacing any previous one.
 
         The payload's CoM and inertia are given in the end-effector frame (see
@@ -331,11 +352,14 @@ class DynamicsModel:
         """
         self._mount.attach(mass, com, inertia)
 
-    def forward_dynamics(self, q, qd, tau, h_e=None, wrench_frame=None,
-                         friction=None) -> np.ndarray:
+    def forward_dynamics(self, q: ArrayLike, qd: Optional[ArrayLike], tau: ArrayLike,
+                         h_e: Optional[ArrayLike] = None, wrench_frame: Optional[Frame] = None,
+                         friction: Optional[Friction] = None) -> NDArray[np.float64]:
         """Return qdd by ABA; see :func:`manip_dynamics.core.estimation.forward_dynamics`."""
         return estimation.forward_dynamics(self, q, qd, tau, h_e, wrench_frame, friction)
 
-    def task_space_inertia(self, q, B=None, J=None, rcond=1e-6):
+    def task_space_inertia(self, q: ArrayLike, B: Optional[NDArray[np.float64]] = None,
+                           J: Optional[NDArray[np.float64]] = None,
+                           rcond: float = 1e-6) -> Optional[NDArray[np.float64]]:
         """Return Lambda; see :func:`manip_dynamics.core.estimation.task_space_inertia`."""
         return estimation.task_space_inertia(self, q, B, J, rcond)

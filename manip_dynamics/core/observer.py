@@ -62,29 +62,26 @@ with the implicit Euler factor 1 / (1 + K_O dt) replaced by exp(-K_O dt).
 Inputs the scheme assumes: tau_meas is the torque acting AT the stamp. A
 torque held constant over each period and reported at its start (zero-order
 hold) is off by half a step: an error of dt/2 times the rate of change of
-tau (0.14 N·m at 1 kHz on a Panda moving at ~25 rad/s^2). Exact Coulomb
-friction F_s sign(qd) flips within a step at every velocity reversal, and a
-plant that sticks is not F_s sign(qd) at all: on the simulated Panda that
-costs ~0.3 N·m against ~2e-3 N·m with a smoothed sign (Friction's
-sign_epsilon, e.g. 0.05 rad/s).
+tau. Exact Coulomb friction F_s sign(qd) flips within a step at every
+velocity reversal, and a plant that sticks is not F_s sign(qd) at all; a
+smoothed sign (Friction's sign_epsilon, e.g. 0.05 rad/s) errs far less there.
 
 Noise, for choosing K_O: white velocity noise of std s_qd [rad/s] gives an
 estimate noise of std about K_O s_qd |B_i,:| on joint i (|B_i,:| the norm of
 B's row i; it comes through the momentum difference and does not depend on
 the sample rate); white torque noise s_tau gives about s_tau sqrt(K_O dt / 2).
 Bandwidth is K_O / (2 pi) [Hz]; 95 % of a step is reached after 3 / K_O [s].
-On the Panda with s_qd = 1e-3 rad/s, s_tau = 0.05 N·m at 1 kHz, the free-
-motion noise std on joint 2 is 0.03 N·m at K_O = 10 (1.6 Hz, 300 ms to 95 %),
-0.14 at 50 (8 Hz, 60 ms), 0.27 at 100 and 0.52 N·m at 200 (32 Hz, 15 ms).
 
 :class:`ResidualTare` is the "tare" of the inverse-dynamics estimate: after a
 reset, the residual of the next sample becomes a bias subtracted from then on.
 """
 
 import math
+from typing import NoReturn
 from typing import Optional
 
 import numpy as np
+from numpy.typing import NDArray
 
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import InvalidParameterError
@@ -95,11 +92,11 @@ from manip_dynamics.core.values import number
 RESTART_REASONS = ('first', 'reset', 'stamp', 'gap')
 
 
-def _positive(name, value, expected, allow_inf=False):
+def _positive(name: str, value: float, expected: str, allow_inf: bool = False) -> float:
     return number(name, value, expected, lambda x: x > 0.0, allow_inf)
 
 
-def _count(n):
+def _count(n: int) -> int:
     try:
         ok = int(n) == n and n >= 1
     except (TypeError, ValueError):
@@ -140,7 +137,7 @@ class MomentumObserver:
     __slots__ = ('n', '_gain', '_max_gap', '_pending', 'last_restart', 'stamp', 'dt',
                  '_e', '_p', '_p_new', '_beta', '_beta_new', '_m', '_shape', '_matrix')
 
-    def __init__(self, n: int, gain: float, max_gap: float = math.inf):
+    def __init__(self, n: int, gain: float, max_gap: float = math.inf) -> None:
         self.n = _count(n)
         self.gain = gain
         self.max_gap = max_gap
@@ -152,9 +149,9 @@ class MomentumObserver:
         self._beta = np.zeros(self.n)
         self._beta_new = np.zeros(self.n)
         self._m = np.zeros(self.n)
-        self.stamp = None
+        self.stamp: Optional[float] = None
         self.dt = 0.0
-        self.last_restart = None
+        self.last_restart: Optional[str] = None
         self._pending = 'first'
 
     @property
@@ -163,7 +160,7 @@ class MomentumObserver:
         return self._gain
 
     @gain.setter
-    def gain(self, value):
+    def gain(self, value: float) -> None:
         self._gain = _positive('observer_gain', value, 'must be a finite gain > 0 [1/s]')
 
     @property
@@ -172,12 +169,12 @@ class MomentumObserver:
         return self._max_gap
 
     @max_gap.setter
-    def max_gap(self, value):
+    def max_gap(self, value: float) -> None:
         self._max_gap = _positive('max_gap', value, 'must be > 0 [s] (inf: no limit)',
                                   allow_inf=True)
 
     @property
-    def estimate(self) -> np.ndarray:
+    def estimate(self) -> NDArray[np.float64]:
         """The last estimate of tau_ext [N·m] (a copy; zeros before the first update)."""
         return self._e.copy()
 
@@ -191,10 +188,11 @@ class MomentumObserver:
         self._pending = str(reason)
         self.stamp = None
 
-    def update(self, t: float, qd: np.ndarray, tau_meas: np.ndarray, B: np.ndarray,
-               C: np.ndarray, g: np.ndarray, friction: Optional[np.ndarray] = None,
-               external_known: Optional[np.ndarray] = None,
-               out: Optional[np.ndarray] = None) -> np.ndarray:
+    def update(self, t: float, qd: NDArray[np.float64], tau_meas: NDArray[np.float64],
+               B: NDArray[np.float64], C: NDArray[np.float64], g: NDArray[np.float64],
+               friction: Optional[NDArray[np.float64]] = None,
+               external_known: Optional[NDArray[np.float64]] = None,
+               out: Optional[NDArray[np.float64]] = None) -> NDArray[np.float64]:
         """Feed one sample; return the estimate of tau_ext = J^T h_e [N·m].
 
         Args:
@@ -221,13 +219,13 @@ class MomentumObserver:
         if not math.isfinite(t):
             raise NonFiniteError('t (sample stamp)')
         shape = self._shape
-        for what, x in (('qd', qd), ('tau_meas', tau_meas), ('g', g), ('friction', friction),
-                        ('external_known', external_known)):
-            if x is not None and np.shape(x) != shape:
-                raise DimensionError(what, np.shape(x), shape)
-        for what, x in (('B', B), ('C', C)):
-            if np.shape(x) != self._matrix:
-                raise DimensionError(what, np.shape(x), self._matrix)
+        for what, vector in (('qd', qd), ('tau_meas', tau_meas), ('g', g),
+                             ('friction', friction), ('external_known', external_known)):
+            if vector is not None and np.shape(vector) != shape:
+                raise DimensionError(what, np.shape(vector), shape)
+        for what, matrix in (('B', B), ('C', C)):
+            if np.shape(matrix) != self._matrix:
+                raise DimensionError(what, np.shape(matrix), self._matrix)
         p_new = np.dot(B, qd, out=self._p_new)
         beta = np.dot(qd, C, out=self._beta_new)  # C^T qd
         beta += tau_meas
@@ -240,18 +238,19 @@ class MomentumObserver:
         if not math.isfinite(float(p_new.sum()) + float(beta.sum())):
             self._raise_non_finite(qd, tau_meas, B, C, g, friction, external_known)
         restart = None
-        if self.stamp is None:
+        last = self.stamp
+        if last is None:
             restart = self._pending
-        elif not t > self.stamp:
+        elif not t > last:
             restart = 'stamp'
-        elif t - self.stamp > self._max_gap:
+        elif t - last > self._max_gap:
             restart = 'gap'
         e = self._e
-        if restart is not None:
+        if last is None or restart is not None:
             e.fill(0.0)
             self.dt = 0.0
         else:
-            dt = t - self.stamp
+            dt = t - last
             x = self._gain * dt
             m = np.add(self._beta, beta, out=self._m)
             m *= 0.5 * dt
@@ -274,7 +273,10 @@ class MomentumObserver:
         return out
 
     @staticmethod
-    def _raise_non_finite(qd, tau_meas, B, C, g, friction, external_known):
+    def _raise_non_finite(qd: NDArray[np.float64], tau_meas: NDArray[np.float64],
+                          B: NDArray[np.float64], C: NDArray[np.float64],
+                          g: NDArray[np.float64], friction: Optional[NDArray[np.float64]],
+                          external_known: Optional[NDArray[np.float64]]) -> NoReturn:
         for what, x in (('qd', qd), ('tau_meas', tau_meas), ('B', B), ('C', C), ('g', g),
                         ('friction', friction), ('external_known', external_known)):
             if x is None:
@@ -302,10 +304,10 @@ class ResidualTare:
 
     __slots__ = ('n', 'bias', 'last_restart', '_pending')
 
-    def __init__(self, n: int):
+    def __init__(self, n: int) -> None:
         self.n = _count(n)
         self.bias = np.zeros(self.n)
-        self.last_restart = None
+        self.last_restart: Optional[str] = None
         self._pending = False
 
     def reset(self) -> None:
@@ -317,7 +319,8 @@ class ResidualTare:
         self.bias.fill(0.0)
         self._pending = False
 
-    def update(self, residual: np.ndarray, out: Optional[np.ndarray] = None) -> np.ndarray:
+    def update(self, residual: NDArray[np.float64],
+               out: Optional[NDArray[np.float64]] = None) -> NDArray[np.float64]:
         """Return residual - bias [N·m] (``out`` filled, or a new array).
 
         Raises:

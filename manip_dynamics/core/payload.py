@@ -37,15 +37,20 @@ may set them one at a time in any order:
 """
 
 from typing import NamedTuple
-from typing import Sequence
-from typing import Tuple
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 import pinocchio as pin
 
 from manip_dynamics.core.errors import InvalidParameterError
 from manip_dynamics.core.values import finite_vector
+from manip_dynamics.core.values import FloatSequence
 from manip_dynamics.core.values import number
+
+if TYPE_CHECKING:
+    from manip_dynamics.core.model import DynamicsModel
 
 #: Slack on the principal-moment checks (>= 0 and triangle), relative to the trace.
 #: Rounding in eigvalsh is ~1e-16 of the trace; 1e-9 accepts values typed with a few
@@ -66,28 +71,33 @@ class Payload(NamedTuple):
     """
 
     mass: float
-    com: Tuple[float, float, float]
-    inertia: Tuple[float, float, float, float, float, float]
+    com: tuple[float, float, float]
+    inertia: tuple[float, float, float, float, float, float]
 
 
 NO_PAYLOAD = Payload(0.0, ZERO_COM, ZERO_INERTIA)
 
+#: (mass [kg], com [m], inertia [kg·m^2]) not yet validated: a :class:`Payload` or any
+#: tuple of the same three.
+PayloadValues = tuple[float, ArrayLike, ArrayLike]
 
-def inertia_matrix(values: Sequence[float]) -> np.ndarray:
+
+def inertia_matrix(values: FloatSequence) -> NDArray[np.float64]:
     """Return the symmetric 3x3 tensor of (ixx, ixy, ixz, iyy, iyz, izz)."""
     ixx, ixy, ixz, iyy, iyz, izz = values
     return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
 
 
-def _mass(mass):
+def _mass(mass: float) -> float:
     return number('payload.mass', mass, 'must be finite and >= 0 [kg]', lambda x: x >= 0.0)
 
 
-def _vector(name, value, size, what, unit):
+def _vector(name: str, value: ArrayLike, size: int, what: str,
+            unit: str) -> NDArray[np.float64]:
     return finite_vector(name, value, size, unit, what)
 
 
-def check_physical_inertia(values: Sequence[float]) -> np.ndarray:
+def check_physical_inertia(values: FloatSequence) -> NDArray[np.float64]:
     """Check that an inertia about the CoM is a physical one (module doc) and return it.
 
     Args:
@@ -117,7 +127,8 @@ def check_physical_inertia(values: Sequence[float]) -> np.ndarray:
     return tensor
 
 
-def validate_payload(mass, com=ZERO_COM, inertia=ZERO_INERTIA) -> Payload:
+def validate_payload(mass: float, com: ArrayLike = ZERO_COM,
+                     inertia: ArrayLike = ZERO_INERTIA) -> Payload:
     """Validate payload values together and return the payload they describe.
 
     Args:
@@ -141,10 +152,13 @@ def validate_payload(mass, com=ZERO_COM, inertia=ZERO_INERTIA) -> Payload:
     if m == 0.0:
         return NO_PAYLOAD
     check_physical_inertia(values)
-    return Payload(m, tuple(float(x) for x in c), tuple(float(x) for x in values))
+    x, y, z = (float(v) for v in c)
+    ixx, ixy, ixz, iyy, iyz, izz = (float(v) for v in values)
+    return Payload(m, (x, y, z), (ixx, ixy, ixz, iyy, iyz, izz))
 
 
-def payload_inertia(mass, com=ZERO_COM, inertia=ZERO_INERTIA) -> pin.Inertia:
+def payload_inertia(mass: float, com: ArrayLike = ZERO_COM,
+                    inertia: ArrayLike = ZERO_INERTIA) -> pin.Inertia:
     """Validate a payload (:func:`validate_payload`) and return its spatial inertia.
 
     Returns:
@@ -164,7 +178,8 @@ def spatial_inertia(payload: Payload) -> pin.Inertia:
     return pin.Inertia(payload.mass, np.array(payload.com), inertia_matrix(payload.inertia))
 
 
-def merged_inertia(body_inertia, frame_placement, payload):
+def merged_inertia(body_inertia: pin.Inertia, frame_placement: pin.SE3,
+                   payload: pin.Inertia) -> pin.Inertia:
     """Return a body's inertia with a payload attached at a frame of that body.
 
     Args:
@@ -187,7 +202,7 @@ class PayloadMount:
         frame_id: The end-effector frame's id.
     """
 
-    def __init__(self, model: pin.Model, frame_id: int):
+    def __init__(self, model: pin.Model, frame_id: int) -> None:
         frame = model.frames[frame_id]
         self._model = model
         self._joint = frame.parentJoint
@@ -195,7 +210,8 @@ class PayloadMount:
         self._body = model.inertias[frame.parentJoint].copy()
         self.payload = NO_PAYLOAD
 
-    def attach(self, mass, com=ZERO_COM, inertia=ZERO_INERTIA) -> Payload:
+    def attach(self, mass: float, com: ArrayLike = ZERO_COM,
+               inertia: ArrayLike = ZERO_INERTIA) -> Payload:
         """Validate and attach a payload (mass 0: none), replacing any previous one.
 
         Raises:
@@ -208,8 +224,8 @@ class PayloadMount:
         return payload
 
 
-def combine_point_masses(m0: float, c0: Sequence[float], m1: float,
-                         c1: Sequence[float]) -> Tuple[float, np.ndarray]:
+def combine_point_masses(m0: float, c0: ArrayLike, m1: float,
+                         c1: ArrayLike) -> tuple[float, NDArray[np.float64]]:
     """Return (m, c) of two masses carried together: m = m0 + m1, c = (m0 c0 + m1 c1) / m.
 
     m1 may be negative (a correction that removes mass). When m <= 0 the CoM
@@ -225,12 +241,12 @@ def combine_point_masses(m0: float, c0: Sequence[float], m1: float,
     return m, (float(m0) * np.asarray(c0, float) + float(m1) * np.asarray(c1, float)) / m
 
 
-def skew(v) -> np.ndarray:
+def skew(v: FloatSequence) -> NDArray[np.float64]:
     """Return S(v), the matrix with S(v) w = v x w."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def payload_regressor(model, q) -> np.ndarray:
+def payload_regressor(model: 'DynamicsModel', q: ArrayLike) -> NDArray[np.float64]:
     """Return Y(q) (n x 4): the gravity torques of a payload are Y(q) [m, m c] [N·m].
 
     Y = [-J_P^T g0, J_O^T S(g0) R_ee], with J_P, J_O the linear and angular rows of
@@ -249,13 +265,13 @@ def payload_regressor(model, q) -> np.ndarray:
     return np.hstack([-(J[:3].T @ g0)[:, None], J[3:].T @ skew(g0) @ R])
 
 
-def _double(x, decimals):
+def _double(x: float, decimals: int) -> str:
     """Format x as a YAML double (always with a '.', never '-0.0')."""
     text = f'{round(float(x), decimals) + 0.0:.{decimals}f}'.rstrip('0')
     return text + '0' if text.endswith('.') else text
 
 
-def _significant(x, digits=6):
+def _significant(x: float, digits: int = 6) -> str:
     """Format x as a YAML double with ``digits`` significant digits ('4.0e-07', '0.012')."""
     text = f'{float(x) + 0.0:.{digits}g}'
     mantissa, _, exponent = text.partition('e')
@@ -264,18 +280,18 @@ def _significant(x, digits=6):
     return mantissa + ('e' + exponent if exponent else '')
 
 
-def _fields(payload, decimals):
+def _fields(payload: PayloadValues, decimals: int) -> tuple[str, str, str]:
     mass, com, inertia = validate_payload(*payload)
     return (_double(mass, decimals), '[' + ', '.join(_double(c, decimals) for c in com) + ']',
             '[' + ', '.join(_significant(i) for i in inertia) + ']')
 
 
-def _node(node_name):
+def _node(node_name: str) -> str:
     name = str(node_name).strip()
     return name if name.startswith('/') else '/' + name
 
 
-def param_set_snippet(node_name: str, payload, decimals: int = 4) -> str:
+def param_set_snippet(node_name: str, payload: PayloadValues, decimals: int = 4) -> str:
     """Return the ``ros2 param set`` commands that configure a payload, one per line.
 
     The order inertia, com, mass is accepted from any current payload: with a
@@ -295,7 +311,7 @@ def param_set_snippet(node_name: str, payload, decimals: int = 4) -> str:
             f'ros2 param set {node} payload.mass {mass}')
 
 
-def yaml_snippet(node_name: str, payload, decimals: int = 4) -> str:
+def yaml_snippet(node_name: str, payload: PayloadValues, decimals: int = 4) -> str:
     """Return a ``--params-file`` YAML block that configures a payload.
 
     Args:

@@ -62,8 +62,14 @@ What is refused at load, and what is served:
 
 import math
 import os
+from typing import Any
+from typing import Mapping
+from typing import Optional
+from typing import Sequence
+from typing import Union
 
 import numpy as np
+from numpy.typing import ArrayLike
 import pinocchio as pin
 
 from manip_dynamics.core import structure
@@ -75,23 +81,23 @@ from manip_dynamics.core.errors import ModelLoadError
 from manip_dynamics.core.errors import ModelTooLargeError
 from manip_dynamics.core.errors import UnknownJointError
 from manip_dynamics.core.errors import UnsupportedJointError
+from manip_dynamics.core.frames import Frame
 from manip_dynamics.core.friction import as_coefficients
 from manip_dynamics.core.urdf_tree import parse_urdf_tree
+from manip_dynamics.core.urdf_tree import UrdfTree
 
 MAX_URDF_BYTES = 10_000_000
 """Largest URDF text accepted [bytes] (UTF-8): 50 times example-robot-data's largest
-(tiago_dual, 0.21 MB); parsing 10 MB takes about 0.2 s."""
+(tiago_dual, 0.21 MB)."""
 
 MAX_JOINTS = 1000
 """Most <joint> elements (of any type) a URDF may have: 8 times example-robot-data's
-largest (tiago_dual, 129). Pinocchio's parser recurses along the tree: a 1000-joint
-chain builds in 0.06 s and 33 MB; 2000 takes 122 MB, and a 4000-deep chain
-crashes the process (stack overflow)."""
+largest (tiago_dual, 129). Pinocchio's parser recurses along the tree, so a deep enough
+chain overflows the stack and ends the process; the limit stays well below that depth."""
 
 MAX_COORDINATES = 128
-"""Most chosen joints (generalized coordinates n). Pinocchio's Data grows as n^3
-(measured: n = 50: 13 MB, 100: 71 MB, 128: 142 MB, 200: 515 MB, 400: 4 GB; 1000
-would need about 60 GB), so the limit is checked before it is created."""
+"""Most chosen joints (generalized coordinates n). Pinocchio's Data grows as n^3, so
+the limit is checked before it is created."""
 
 
 class LoadedRobot:
@@ -111,12 +117,20 @@ class LoadedRobot:
     __slots__ = ('model', 'data', 'joints', 'base_frame', 'end_effector_frame',
                  'end_effector_frame_id', 'locked_joint_positions')
 
-    def __init__(self, **fields):
+    model: pin.Model
+    data: pin.Data
+    joints: tuple[str, ...]
+    base_frame: str
+    end_effector_frame: str
+    end_effector_frame_id: int
+    locked_joint_positions: dict[str, float]
+
+    def __init__(self, **fields: Any) -> None:
         for name in self.__slots__:
             setattr(self, name, fields[name])
 
 
-def urdf_from_file(path):
+def urdf_from_file(path: Union[str, 'os.PathLike[str]']) -> str:
     """Read a URDF file and return its text.
 
     Args:
@@ -143,7 +157,7 @@ def urdf_from_file(path):
         raise ModelLoadError(source, str(err)) from err
 
 
-def example_robot_names():
+def example_robot_names() -> list[str]:
     """Return the robot names example-robot-data can load from a URDF."""
     import example_robot_data
 
@@ -151,7 +165,7 @@ def example_robot_names():
     return sorted(name for name, loader in loaders.items() if loader.urdf_filename)
 
 
-def urdf_path_from_robot_name(name):
+def urdf_path_from_robot_name(name: str) -> str:
     """Return the URDF path of an example-robot-data robot, without building it.
 
     Raises:
@@ -173,7 +187,7 @@ def urdf_path_from_robot_name(name):
     return os.path.join(base, relative)
 
 
-def check_urdf_text(urdf, source='robot_description'):
+def check_urdf_text(urdf: str, source: str = 'robot_description') -> None:
     """Refuse an empty URDF, or one over :data:`MAX_URDF_BYTES`, before parsing it.
 
     Raises:
@@ -189,7 +203,7 @@ def check_urdf_text(urdf, source='robot_description'):
                                      'MAX_URDF_BYTES')
 
 
-def default_arm_chain(urdf, source='robot_description'):
+def default_arm_chain(urdf: str, source: str = 'robot_description') -> tuple[list[str], str]:
     """Return (arm joint names, end-effector link) by the rule in the module doc.
 
     The joint list is empty when the robot has no movable joint or no
@@ -199,7 +213,7 @@ def default_arm_chain(urdf, source='robot_description'):
     return parse_urdf_tree(urdf, source, MAX_JOINTS).arm_chain()
 
 
-def build_model(urdf, source='robot_description'):
+def build_model(urdf: str, source: str = 'robot_description') -> pin.Model:
     """Build a fixed-base Pinocchio model from URDF text, after the checks of urdf_tree.
 
     Raises:
@@ -209,14 +223,14 @@ def build_model(urdf, source='robot_description'):
     return _build(parse_urdf_tree(urdf, source, MAX_JOINTS).model_xml(), source)
 
 
-def _build(urdf, source):
+def _build(urdf: str, source: str) -> pin.Model:
     try:
         return pin.buildModelFromXML(urdf)
     except (RuntimeError, ValueError) as err:
         raise ModelLoadError(source, f'Pinocchio rejected the URDF: {err}') from err
 
 
-def check_joints(model, joints):
+def check_joints(model: pin.Model, joints: Sequence[str]) -> None:
     """Refuse an empty or repeating joint list, unknown names and multi-DoF joints.
 
     Raises:
@@ -237,7 +251,9 @@ def check_joints(model, joints):
             raise UnsupportedJointError(name, joint.shortname())
 
 
-def locked_positions(model, joints, locked_joint_positions=None, tree=None):
+def locked_positions(model: pin.Model, joints: Sequence[str],
+                     locked_joint_positions: Optional[Mapping[str, float]] = None,
+                     tree: Optional[UrdfTree] = None) -> dict[str, float]:
     """Return the position of every joint that is not in ``joints`` [rad or m].
 
     Args:
@@ -251,7 +267,7 @@ def locked_positions(model, joints, locked_joint_positions=None, tree=None):
         UnknownJointError, UnsupportedJointError, InvalidParameterError, MimicJointError.
     """
     names = list(model.names)[1:]
-    given = {}
+    given: dict[str, float] = {}
     for name, value in dict(locked_joint_positions or {}).items():
         if name not in names:
             raise UnknownJointError(name, [n for n in names if n not in joints],
@@ -277,7 +293,9 @@ def locked_positions(model, joints, locked_joint_positions=None, tree=None):
     return positions
 
 
-def reduce_model(model, joints, locked_joint_positions=None, tree=None):
+def reduce_model(model: pin.Model, joints: Sequence[str],
+                 locked_joint_positions: Optional[Mapping[str, float]] = None,
+                 tree: Optional[UrdfTree] = None) -> pin.Model:
     """Lock every joint not in ``joints`` and return the reduced model.
 
     Args:
@@ -297,7 +315,7 @@ def reduce_model(model, joints, locked_joint_positions=None, tree=None):
     return _reduce(model, joints, locked_positions(model, joints, locked_joint_positions, tree))
 
 
-def _reduce(model, joints, positions):
+def _reduce(model: pin.Model, joints: Sequence[str], positions: Mapping[str, float]) -> pin.Model:
     q_ref = pin.neutral(model)
     for name, value in positions.items():
         joint = model.joints[model.getJointId(name)]
@@ -311,9 +329,11 @@ def _reduce(model, joints, positions):
     return pin.buildReducedModel(model, locked, q_ref)
 
 
-def load_robot(urdf: str, source: str = 'robot_description', joints=None,
-               locked_joint_positions=None, end_effector_frame=None,
-               armature=None) -> LoadedRobot:
+def load_robot(urdf: str, source: str = 'robot_description',
+               joints: Optional[Sequence[str]] = None,
+               locked_joint_positions: Optional[Mapping[str, float]] = None,
+               end_effector_frame: Optional[Frame] = None,
+               armature: Optional[ArrayLike] = None) -> LoadedRobot:
     """Check a URDF, choose the coordinates and build the reduced model.
 
     Args:

@@ -21,8 +21,12 @@ from :func:`~manip_dynamics.core.robot_model.load_robot`.
 """
 
 import math
+from typing import Mapping
+from typing import Optional
+from typing import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 import pinocchio as pin
 
 from manip_dynamics.core.checks import is_positive_definite
@@ -32,17 +36,20 @@ from manip_dynamics.core.errors import MimicJointError
 from manip_dynamics.core.errors import SingularInertiaError
 from manip_dynamics.core.errors import UnknownFrameError
 from manip_dynamics.core.errors import UrdfError
+from manip_dynamics.core.frames import Frame
+from manip_dynamics.core.urdf_tree import UrdfTree
 
 SHOWN_CHAINS = 12
 """Serial chains listed in the error of a robot without a default arm."""
 
 
-def _names(names, limit=8):
+def _names(names: Sequence[str], limit: int = 8) -> str:
     text = ', '.join(f"'{n}'" for n in names[:limit])
     return text + (f', ... ({len(names)} in all)' if len(names) > limit else '')
 
 
-def mimic_positions(tree, joints, positions, given):
+def mimic_positions(tree: UrdfTree, joints: Sequence[str], positions: Mapping[str, float],
+                    given: Mapping[str, float]) -> dict[str, float]:
     """Return the position of each mimic joint of a locked master, by its relation.
 
     Args:
@@ -55,7 +62,7 @@ def mimic_positions(tree, joints, positions, given):
         MimicJointError: a mimic joint, or its master, is in ``joints``.
         InvalidParameterError: a given position breaks the mimic relation.
     """
-    out = {}
+    out: dict[str, float] = {}
     for name, info in tree.joints.items():
         mimic = info['mimic']
         if mimic is None:
@@ -85,7 +92,7 @@ def mimic_positions(tree, joints, positions, given):
     return out
 
 
-def check_link_inertias(tree, joints, source):
+def check_link_inertias(tree: UrdfTree, joints: Sequence[str], source: str) -> None:
     """Refuse a non-physical inertia matrix on a link that a chosen joint moves.
 
     Raises:
@@ -98,7 +105,7 @@ def check_link_inertias(tree, joints, source):
                     f"{tree.bad_inertias[link]} (it moves with joint '{name}')"))
 
 
-def ambiguous_chain_error(tree, source):
+def ambiguous_chain_error(tree: UrdfTree, source: str) -> AmbiguousChainError:
     """Return the error for a robot whose tree branches before any unambiguous arm."""
     chains = tree.serial_chains()
     _, stop = tree.walk(tree.root)
@@ -111,7 +118,7 @@ def ambiguous_chain_error(tree, source):
         f'the chains above it if they move too. Serial chains: {shown}'))
 
 
-def _random_configuration(model, rng):
+def _random_configuration(model: pin.Model, rng: np.random.Generator) -> NDArray[np.float64]:
     """Draw a configuration, each joint uniform within its limits clipped to +-pi."""
     q = pin.neutral(model)
     for joint in model.joints[1:]:
@@ -128,7 +135,8 @@ def _random_configuration(model, rng):
     return q
 
 
-def check_inertia(model, data, joints, tree, source, samples=2, seed=0):
+def check_inertia(model: pin.Model, data: pin.Data, joints: Sequence[str], tree: UrdfTree,
+                  source: str, samples: int = 2, seed: int = 0) -> None:
     """Refuse joints whose B(q) is singular at every q (some joint moves no inertia).
 
     B is tested at ``samples`` random states (seeded): a B singular at all of
@@ -153,7 +161,8 @@ def check_inertia(model, data, joints, tree, source, samples=2, seed=0):
     by_v = {model.joints[model.getJointId(n)].idx_v: n for n in joints}
     flagged = [n for n in joints if weight[model.joints[model.getJointId(n)].idx_v] > 0.1]
     flagged = flagged or [by_v[int(np.argmax(weight))]]
-    links, all_massless = [], True
+    links: list[str] = []
+    all_massless = True
     for name in flagged:
         below = tree.subtree_links(tree.joints[name]['child'])
         massless = [link for link in below if tree.masses[link] == 0.0]
@@ -177,7 +186,7 @@ def check_inertia(model, data, joints, tree, source, samples=2, seed=0):
         f'{it} out of joints to lock {it}'))
 
 
-def chain_tips(tree, joints):
+def chain_tips(tree: UrdfTree, joints: Sequence[str]) -> list[str]:
     """Return the tip link of each chain that holds chosen joints, in ``joints`` order.
 
     One tip per deepest chosen joint (one that is no other chosen joint's
@@ -186,7 +195,7 @@ def chain_tips(tree, joints):
     """
     above = {j: set(tree.path(tree.joints[j]['child'])) - {j} for j in joints}
     deepest = [j for j in joints if not any(j in above[k] for k in joints)]
-    tips = []
+    tips: list[str] = []
     for name in deepest:
         tip = tree.walk(tree.joints[name]['child'])[1]
         if tip not in tips:
@@ -194,7 +203,8 @@ def chain_tips(tree, joints):
     return tips
 
 
-def end_effector(model, tree, joints, frame=None):
+def end_effector(model: pin.Model, tree: UrdfTree, joints: Sequence[str],
+                 frame: Optional[Frame] = None) -> tuple[str, int]:
     """Return (name, id) of the end-effector frame in the reduced model.
 
     Args:

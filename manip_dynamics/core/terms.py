@@ -28,14 +28,26 @@ C(q, qd) is Pinocchio's Coriolis matrix, built from the Christoffel symbols of t
 kind, so that Bdot - 2 C is skew-symmetric.
 """
 
+from typing import Any
+from typing import Iterable
+from typing import Optional
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 import pinocchio as pin
 
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import InvalidParameterError
+from manip_dynamics.core.frames import Frame
+from manip_dynamics.core.friction import Friction
 from manip_dynamics.core.wrench import as_wrench
 from manip_dynamics.core.wrench import end_effector_jacobian
 from manip_dynamics.core.wrench import to_base_axes
+
+if TYPE_CHECKING:
+    from manip_dynamics.core.model import DynamicsModel
 
 #: Every term :func:`compute_into` can compute (the attributes of DynamicsTerms
 #: besides the echoed state q, qd, qdd and the applied wrench h_e). J^T h_e
@@ -68,7 +80,22 @@ class DynamicsTerms:
     __slots__ = ('q', 'qd', 'qdd', 'B', 'C', 'g', 'coriolis', 'friction', 'external',
                  'tau', 'kinetic', 'potential', 'h_e', 'J')
 
-    def __init__(self, **terms):
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    qdd: NDArray[np.float64]
+    B: NDArray[np.float64]
+    C: NDArray[np.float64]
+    g: NDArray[np.float64]
+    coriolis: NDArray[np.float64]
+    friction: NDArray[np.float64]
+    external: NDArray[np.float64]
+    tau: NDArray[np.float64]
+    kinetic: float
+    potential: float
+    h_e: NDArray[np.float64]
+    J: Optional[NDArray[np.float64]]
+
+    def __init__(self, **terms: Any) -> None:
         for name in self.__slots__:
             setattr(self, name, terms.get(name))
 
@@ -80,7 +107,7 @@ class DynamicsTerms:
                    friction=np.zeros(n), external=np.zeros(n), tau=np.zeros(n),
                    kinetic=0.0, potential=0.0, h_e=np.zeros(6), J=None)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f'DynamicsTerms(n={len(self.q)}, tau={np.array2string(self.tau, precision=4)})'
 
 
@@ -101,7 +128,7 @@ class TermPlan:
     __slots__ = ('wanted', 'B', 'C', 'g', 'potential', 'kinetic', 'friction', 'J', 'tau',
                  'coriolis', 'summed')
 
-    def __init__(self, wanted):
+    def __init__(self, wanted: Iterable[str]) -> None:
         wanted = frozenset(wanted)
         unknown = wanted - set(TERM_NAMES)
         if unknown:
@@ -120,13 +147,13 @@ class TermPlan:
         self.friction = 'friction' in wanted or self.tau
         self.J = 'J' in wanted
 
-    def __eq__(self, other):
+    def __eq__(self, other: object) -> bool:
         return isinstance(other, TermPlan) and self.wanted == other.wanted
 
-    def __hash__(self):
+    def __hash__(self) -> int:
         return hash(self.wanted)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f'TermPlan({sorted(self.wanted)})'
 
 
@@ -135,8 +162,10 @@ class TermPlan:
 FULL_PLAN = TermPlan(name for name in TERM_NAMES if name != 'J')
 
 
-def compute_into(model, out, q, qd=None, qdd=None, h_e=None, wrench_frame=None,
-                 friction=None, plan=FULL_PLAN):
+def compute_into(model: 'DynamicsModel', out: DynamicsTerms, q: ArrayLike,
+                 qd: Optional[ArrayLike] = None, qdd: Optional[ArrayLike] = None,
+                 h_e: Optional[ArrayLike] = None, wrench_frame: Optional[Frame] = None,
+                 friction: Optional[Friction] = None, plan: TermPlan = FULL_PLAN) -> DynamicsTerms:
     """Compute the planned terms at (q, qd, qdd, h_e) into ``out``'s arrays.
 
     Args:
@@ -182,13 +211,13 @@ def compute_into(model, out, q, qd=None, qdd=None, h_e=None, wrench_frame=None,
         out.g[...] = coords.vec_out(pin.computeGeneralizedGravity(pm, data, qp))
     if plan.potential:
         out.potential = float(pin.computePotentialEnergy(pm, data, qp))
-    J = None
-    if h is not None or plan.J:
-        J = end_effector_jacobian(model, qp)
+    J = end_effector_jacobian(model, qp) if plan.J else None
     if h is None:
         out.external.fill(0.0)
         out.h_e.fill(0.0)
     else:
+        if J is None:
+            J = end_effector_jacobian(model, qp)
         h = to_base_axes(model, h, fid)
         np.matmul(J.T, h, out=out.external)
         out.h_e[:] = h

@@ -48,6 +48,13 @@ serial chains of a branching robot.
 
 import math
 import re
+from typing import Container
+from typing import Mapping
+from typing import Optional
+from typing import Sequence
+from typing import TypedDict
+from typing import TypeVar
+from typing import Union
 import xml.etree.ElementTree as ElementTree
 
 import numpy as np
@@ -71,10 +78,19 @@ class Mimic:
 
     __slots__ = ('master', 'multiplier', 'offset')
 
-    def __init__(self, master, multiplier, offset):
+    def __init__(self, master: str, multiplier: float, offset: float) -> None:
         self.master = master
         self.multiplier = multiplier
         self.offset = offset
+
+
+class JointInfo(TypedDict):
+    """One checked <joint>: its type, its links, and its <mimic> (None if none)."""
+
+    type: str
+    parent: str
+    child: str
+    mimic: Optional[Mimic]
 
 
 class UrdfTree:
@@ -91,39 +107,46 @@ class UrdfTree:
             the link (:func:`~manip_dynamics.core.structure.check_link_inertias`).
     """
 
-    def __init__(self, root, masses, joints, bad_inertias=None):
+    def __init__(self, root: str, masses: dict[str, float], joints: dict[str, JointInfo],
+                 bad_inertias: Optional[Mapping[str, str]] = None) -> None:
         self.root = root
         self.masses = masses
         self.bad_inertias = dict(bad_inertias or {})
         self.joints = joints
-        self.children = {}
+        self.children: dict[str, list[tuple[str, JointInfo]]] = {}
         for name, info in joints.items():
             self.children.setdefault(info['parent'], []).append((name, info))
-        self._moves = {}
+        self._moves: dict[str, bool] = {}
         #: The parsed <robot> element (set by :func:`parse_urdf_tree`).
-        self.element = None
+        self.element: Optional[ElementTree.Element] = None
 
-    def model_xml(self):
+    def model_xml(self) -> str:
         """Return the URDF as Pinocchio's model builder needs it: without link geometry.
 
         ``<visual>`` and ``<collision>`` are dropped: the kinematic and inertial model
         does not read them, and in a description with many meshes or shapes they are
-        most of the text (a 10 MB URDF of shapes took Pinocchio 0.5 s in one call that
-        holds the GIL, stalling the node's executor thread; without them, milliseconds).
-        The geometry is dropped from the parsed tree itself (nothing else reads it).
+        most of the text, which Pinocchio's builder would parse in one call that holds
+        the GIL (stalling the node's executor thread meanwhile). The geometry is dropped
+        from the parsed tree itself (nothing else reads it).
+
+        Raises:
+            ModelLoadError: the tree was not built by :func:`parse_urdf_tree`.
         """
         element = self.element
+        if element is None:
+            raise ModelLoadError('UrdfTree', 'no parsed <robot> element (build the tree '
+                                 'with parse_urdf_tree)')
         for link in element.findall('link'):
             if any(child.tag in GEOMETRY_TAGS for child in link):
                 link[:] = [child for child in link if child.tag not in GEOMETRY_TAGS]
         return ElementTree.tostring(element, encoding='unicode')
 
-    def is_coordinate(self, name):
+    def is_coordinate(self, name: str) -> bool:
         """Say whether a joint is movable and not a mimic joint."""
         info = self.joints[name]
         return info['type'] in MOVABLE_URDF_TYPES and info['mimic'] is None
 
-    def _has_movable(self, link):
+    def _has_movable(self, link: str) -> bool:
         # Iterative post-order: a deep chain must not hit Python's recursion limit.
         stack = [link]
         while stack:
@@ -138,12 +161,12 @@ class UrdfTree:
                                    for _, i in self.children.get(top, ()))
         return self._moves[link]
 
-    def _branches(self, link):
+    def _branches(self, link: str) -> list[tuple[str, JointInfo]]:
         """Joints leaving ``link`` that lead to motion (mimic fingers count)."""
         return [(n, i) for n, i in self.children.get(link, ())
                 if i['type'] in MOVABLE_URDF_TYPES or self._has_movable(i['child'])]
 
-    def walk(self, link):
+    def walk(self, link: str) -> tuple[list[str], str]:
         """Walk down from ``link`` while there is a single way on.
 
         Returns:
@@ -152,7 +175,7 @@ class UrdfTree:
             child when nothing below moves, and stops at a link with several
             moving branches (a gripper's fingers) or at the end of the chain.
         """
-        chain = []
+        chain: list[str] = []
         while True:
             out = self.children.get(link, [])
             branches = self._branches(link)
@@ -166,7 +189,7 @@ class UrdfTree:
             else:
                 return chain, link
 
-    def arm_chain(self):
+    def arm_chain(self) -> tuple[list[str], str]:
         """Return (default arm joints, their tip link): the walk from the root.
 
         The joints are [] when the walk stops at a branch point that is no
@@ -178,34 +201,35 @@ class UrdfTree:
                 return [], tip
         return chain, tip
 
-    def path(self, link):
+    def path(self, link: str) -> list[str]:
         """Return the joint names from the root down to ``link``."""
         parent_joint = {info['child']: name for name, info in self.joints.items()}
-        path = []
+        path: list[str] = []
         while link in parent_joint:
             name = parent_joint[link]
             path.append(name)
             link = self.joints[name]['parent']
         return path[::-1]
 
-    def subtree_links(self, link):
+    def subtree_links(self, link: str) -> list[str]:
         """Return ``link`` and every link below it, depth first."""
-        links, stack = [], [link]
+        links: list[str] = []
+        stack = [link]
         while stack:
             top = stack.pop()
             links.append(top)
             stack.extend(i['child'] for _, i in reversed(self.children.get(top, [])))
         return links
 
-    def serial_chains(self):
+    def serial_chains(self) -> list[tuple[list[str], str, str]]:
         """Return the serial pieces of the tree between branch points.
 
         Returns:
             List of (coordinate joints, from link, to link), depth first; a
             piece that holds no coordinate joint (only mimic joints) is left out.
         """
-        chains = []
-        pending = [(None, self.root)]
+        chains: list[tuple[list[str], str, str]] = []
+        pending: list[tuple[Optional[str], str]] = [(None, self.root)]
         while pending:
             joint, start = pending.pop(0)
             if joint is None:
@@ -222,7 +246,7 @@ class UrdfTree:
         return chains
 
 
-def _number(text):
+def _number(text: Optional[str]) -> Optional[float]:
     """Return the finite float a URDF attribute holds, or None."""
     if text is None or not _NUMBER.fullmatch(text.strip()):
         return None
@@ -230,19 +254,24 @@ def _number(text):
     return value if math.isfinite(value) else None
 
 
-def _vector(element, attribute, default, size=3):
+_Default = TypeVar('_Default')
+
+
+def _vector(element: Optional[ElementTree.Element], attribute: str, default: _Default,
+            size: int = 3) -> Union[list[float], _Default]:
     """Return an attribute holding ``size`` finite numbers, or raise ValueError."""
     text = element.get(attribute) if element is not None else None
-    if text is None:
+    if element is None or text is None:
         return default
     values = [_number(part) for part in text.split()]
-    if len(values) != size or any(v is None for v in values):
+    numbers = [v for v in values if v is not None]
+    if len(values) != size or len(numbers) != size:
         raise ValueError(f'<{element.tag} {attribute}="{text}">: expected {size} finite '
                          'numbers')
-    return values
+    return numbers
 
 
-def _scalar(element, attribute, what):
+def _scalar(element: ElementTree.Element, attribute: str, what: str) -> float:
     text = element.get(attribute)
     value = _number(text)
     if text is None:
@@ -252,13 +281,13 @@ def _scalar(element, attribute, what):
     return value
 
 
-def _check_origin(element):
+def _check_origin(element: ElementTree.Element) -> None:
     origin = element.find('origin')
     _vector(origin, 'xyz', None)
     _vector(origin, 'rpy', None)
 
 
-def _link_mass(link):
+def _link_mass(link: ElementTree.Element) -> tuple[float, str]:
     """Check a link's <inertial>; return (mass [kg] (0 without one), inertia problem or '')."""
     inertial = link.find('inertial')
     if inertial is None:
@@ -285,18 +314,22 @@ def _link_mass(link):
     return m, ''
 
 
-def _joint_info(joint, name):
+def _joint_info(joint: ElementTree.Element, name: str) -> JointInfo:
     """Check one <joint> and return its dict (mimic master not yet resolved)."""
     kind = joint.get('type')
-    if kind not in URDF_JOINT_TYPES:
+    if kind is None or kind not in URDF_JOINT_TYPES:
         raise ValueError(f"unknown type '{kind}'; known: {', '.join(URDF_JOINT_TYPES)}")
     parent, child = joint.find('parent'), joint.find('child')
-    if parent is None or child is None or not parent.get('link') or not child.get('link'):
+    parent_link = None if parent is None else parent.get('link')
+    child_link = None if child is None else child.get('link')
+    if not parent_link or not child_link:
         raise ValueError('lacks <parent link=...> or <child link=...>')
     _check_origin(joint)
-    axis = _vector(joint.find('axis'), 'xyz', (1.0, 0.0, 0.0))
+    axis_element = joint.find('axis')
+    axis = _vector(axis_element, 'xyz', (1.0, 0.0, 0.0))
     if kind in MOVABLE_URDF_TYPES and math.hypot(*axis) < 1e-12:
-        raise ValueError(f'<axis xyz="{joint.find("axis").get("xyz")}"> has zero length: '
+        given = None if axis_element is None else axis_element.get('xyz')
+        raise ValueError(f'<axis xyz="{given}"> has zero length: '
                          'give the direction of motion, e.g. xyz="0 0 1"')
     limit = joint.find('limit')
     if limit is None and kind in ('revolute', 'prismatic'):
@@ -310,25 +343,27 @@ def _joint_info(joint, name):
     for key in ('damping', 'friction'):
         if dynamics is not None and dynamics.get(key) is not None:
             _scalar(dynamics, key, 'must be a finite number')
-    mimic = joint.find('mimic')
-    if mimic is not None:
-        if not mimic.get('joint'):
+    mimic = None
+    element = joint.find('mimic')
+    if element is not None:
+        master = element.get('joint')
+        if not master:
             raise ValueError('<mimic> lacks joint="..." (the master joint)')
         factors = [1.0, 0.0]
         for i, key in enumerate(('multiplier', 'offset')):
-            if mimic.get(key) is not None:
-                factors[i] = _scalar(mimic, key, 'must be a finite number')
-        mimic = Mimic(mimic.get('joint'), *factors)
-    return {'type': kind, 'parent': parent.get('link'), 'child': child.get('link'),
-            'mimic': mimic}
+            if element.get(key) is not None:
+                factors[i] = _scalar(element, key, 'must be a finite number')
+        mimic = Mimic(master, *factors)
+    return {'type': kind, 'parent': parent_link, 'child': child_link, 'mimic': mimic}
 
 
-def _shown(names, limit=10):
+def _shown(names: Sequence[str], limit: int = 10) -> str:
     text = ', '.join(f"'{n}'" for n in names[:limit])
     return text + (f', ... ({len(names)} in all)' if len(names) > limit else '')
 
 
-def _unique_name(element, kind, seen, source):
+def _unique_name(element: ElementTree.Element, kind: str, seen: Container[str],
+                 source: str) -> str:
     """Return a <link>/<joint>'s name; refuse a missing or repeated one."""
     name = element.get('name')
     if not name:
@@ -338,9 +373,9 @@ def _unique_name(element, kind, seen, source):
     return name
 
 
-#: Characters handed to the XML parser at a time (a few ms of parsing each): a large
-#: URDF parsed off the executor thread then gives the GIL back to it between chunks,
-#: where one call for the whole text would hold it for the whole parse.
+#: Characters handed to the XML parser at a time: a large URDF parsed off the executor
+#: thread then gives the GIL back to it between chunks, where one call for the whole
+#: text would hold it for the whole parse.
 PARSE_CHUNK = 1 << 16
 
 #: Link elements that only rendering and collision checking read; the dynamic model
@@ -348,14 +383,15 @@ PARSE_CHUNK = 1 << 16
 GEOMETRY_TAGS = ('visual', 'collision')
 
 
-def _parse_xml(urdf):
+def _parse_xml(urdf: str) -> ElementTree.Element:
     parser = ElementTree.XMLParser()
     for start in range(0, len(urdf), PARSE_CHUNK):
         parser.feed(urdf[start:start + PARSE_CHUNK])
     return parser.close()
 
 
-def parse_urdf_tree(urdf, source='robot_description', max_joints=None):
+def parse_urdf_tree(urdf: str, source: str = 'robot_description',
+                    max_joints: Optional[int] = None) -> UrdfTree:
     """Parse and check the link/joint tree of a URDF string.
 
     Args:
@@ -380,8 +416,8 @@ def parse_urdf_tree(urdf, source='robot_description', max_joints=None):
     elements = root.findall('joint')
     if max_joints is not None and len(elements) > max_joints:
         raise ModelTooLargeError(source, 'joints', len(elements), max_joints, 'MAX_JOINTS')
-    masses = {}
-    bad_inertias = {}
+    masses: dict[str, float] = {}
+    bad_inertias: dict[str, str] = {}
     for link in root.findall('link'):
         name = _unique_name(link, 'link', masses, source)
         try:
@@ -392,19 +428,19 @@ def parse_urdf_tree(urdf, source='robot_description', max_joints=None):
             bad_inertias[name] = problem
     if not masses:
         raise ModelLoadError(source, 'URDF has no <link>')
-    joints = {}
-    parent_of = {}
+    joints: dict[str, JointInfo] = {}
+    parent_of: dict[str, str] = {}
     for joint in elements:
         name = _unique_name(joint, 'joint', joints, source)
         try:
             info = _joint_info(joint, name)
         except ValueError as err:
             raise UrdfError(source, 'joint', name, str(err)) from None
-        for role in ('parent', 'child'):
-            if info[role] not in masses:
+        for role, link_name in (('parent', info['parent']), ('child', info['child'])):
+            if link_name not in masses:
                 raise UrdfError(source, 'joint', name,
-                                f"{role} link '{info[role]}' is not declared as a <link> "
-                                f'(declare <link name="{info[role]}"/> or fix the name)')
+                                f"{role} link '{link_name}' is not declared as a <link> "
+                                f'(declare <link name="{link_name}"/> or fix the name)')
         if info['child'] in parent_of:
             raise UrdfError(source, 'joint', name,
                             f"link '{info['child']}' is already the child of joint "

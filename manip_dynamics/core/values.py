@@ -21,16 +21,24 @@ and what was expected.
 
 import math
 from typing import Callable
+from typing import Optional
+from typing import Sequence
+from typing import Union
 
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import InvalidParameterError
 from manip_dynamics.core.errors import NonFiniteError
 
+#: Numbers read one by one (unpacked, iterated): a list or tuple of floats, or a float array.
+FloatSequence = Union[Sequence[float], NDArray[np.float64]]
 
-def number(name: str, value, expected: str, valid: Callable = None,
-           allow_inf: bool = False) -> float:
+
+def number(name: str, value: object, expected: str,
+           valid: Optional[Callable[[float], bool]] = None, allow_inf: bool = False) -> float:
     """Return ``value`` as a float if it is a number that ``valid`` accepts.
 
     Args:
@@ -44,7 +52,7 @@ def number(name: str, value, expected: str, valid: Callable = None,
         InvalidParameterError: not a number, NaN, infinite (unless allowed), or invalid.
     """
     try:
-        x = float(value)
+        x = float(value)  # type: ignore[arg-type]  # anything float() takes; else refused
     except (TypeError, ValueError):
         x = math.nan
     if math.isnan(x) or (math.isinf(x) and not allow_inf) or \
@@ -53,7 +61,8 @@ def number(name: str, value, expected: str, valid: Callable = None,
     return x
 
 
-def finite_vector(name: str, value, size: int, unit: str = '', what: str = '') -> np.ndarray:
+def finite_vector(name: str, value: ArrayLike, size: int, unit: str = '',
+                  what: str = '') -> NDArray[np.float64]:
     """Return ``value`` as a float array of ``size`` finite numbers (a fresh copy).
 
     Args:

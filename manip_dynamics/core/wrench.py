@@ -26,17 +26,24 @@ LOCAL_WORLD_ALIGNED frame Jacobian). Rotating never moves the point of
 application: only the axes change.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 import pinocchio as pin
 
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import NonFiniteError
 
+if TYPE_CHECKING:
+    from manip_dynamics.core.model import DynamicsModel
+
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 WRENCH_LABELS = ('force.x', 'force.y', 'force.z', 'torque.x', 'torque.y', 'torque.z')
 
 
-def as_wrench(h_e):
+def as_wrench(h_e: ArrayLike) -> NDArray[np.float64]:
     """Validate a wrench [fx, fy, fz, mx, my, mz] and return it as a float array.
 
     Raises:
@@ -52,7 +59,7 @@ def as_wrench(h_e):
     return h
 
 
-def rotate_to_base(h, R):
+def rotate_to_base(h: NDArray[np.float64], R: NDArray[np.float64]) -> NDArray[np.float64]:
     """Express a wrench given in frame F's axes in base axes, R being F's orientation.
 
     Args:
@@ -68,7 +75,7 @@ def rotate_to_base(h, R):
     return out
 
 
-def rotate_from_base(h, R):
+def rotate_from_base(h: NDArray[np.float64], R: NDArray[np.float64]) -> NDArray[np.float64]:
     """Express a wrench given in base axes in frame F's axes, R being F's orientation.
 
     The inverse of :func:`rotate_to_base`: [R^T f; R^T mu], a new array.
@@ -76,7 +83,7 @@ def rotate_from_base(h, R):
     return rotate_to_base(h, R.T)
 
 
-def end_effector_jacobian(model, qp):
+def end_effector_jacobian(model: 'DynamicsModel', qp: NDArray[np.float64]) -> NDArray[np.float64]:
     """Return the end-effector Jacobian [J_P; J_O] in base axes, columns in joint order.
 
     This is the one place the wrench's Jacobian is built. It also leaves the joint
@@ -95,7 +102,8 @@ def end_effector_jacobian(model, qp):
     return model.coordinates.cols_out(J)
 
 
-def to_base_axes(model, h, fid):
+def to_base_axes(model: 'DynamicsModel', h: NDArray[np.float64],
+                 fid: int) -> NDArray[np.float64]:
     """Express a wrench given in frame ``fid``'s axes in base axes, at the current state.
 
     Call after :func:`end_effector_jacobian` at the same state (it computes the joint

@@ -41,16 +41,18 @@ alone, moments alone) when it would be observable.
 
 ``rcond`` defaults to 1e-2: on the Panda and the UR5 (largest singular value
 about 2 m) it refuses poses where 0.1 N·m of torque error would become more
-than about 5 N of force error; about 13 % of uniformly random joint
-configurations of either robot fall below it, typical working poses are near
-0.1. The estimate never holds NaN or Inf: an overflow is refused with a reason.
+than about 5 N of force error. The estimate never holds NaN or Inf: an overflow
+is refused with a reason.
 """
 
 import math
+from typing import Any
 from typing import Optional
 from typing import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import InvalidParameterError
@@ -85,7 +87,17 @@ class WrenchEstimate:
     __slots__ = ('wrench', 'reason', 'unobservable', 'null_space', 'directions',
                  'sigma_min', 'sigma_max', 'condition', 'amplification')
 
-    def __init__(self, **fields):
+    wrench: Optional[NDArray[np.float64]]
+    reason: str
+    unobservable: tuple[str, ...]
+    null_space: NDArray[np.float64]
+    directions: tuple[str, ...]
+    sigma_min: float
+    sigma_max: float
+    condition: float
+    amplification: float
+
+    def __init__(self, **fields: Any) -> None:
         for name in self.__slots__:
             setattr(self, name, fields.get(name))
 
@@ -94,25 +106,25 @@ class WrenchEstimate:
         """True when a wrench is given."""
         return self.wrench is not None
 
-    def in_axes(self, R: np.ndarray) -> Optional[np.ndarray]:
+    def in_axes(self, R: NDArray[np.float64]) -> Optional[NDArray[np.float64]]:
         """Return the wrench expressed in frame F's axes (R: F's orientation in base), or None.
 
         Only the axes change; the point of application stays the end effector's origin.
         """
         return None if self.wrench is None else rotate_from_base(self.wrench, R)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         if self.wrench is None:
             return f'WrenchEstimate(None, reason={self.reason!r})'
         return (f'WrenchEstimate({np.array2string(self.wrench, precision=4)}, '
                 f'condition={self.condition:.3g})')
 
 
-def _directions(directions):
+def _directions(directions: Optional[Sequence[str]]) -> tuple[int, ...]:
     if directions is None:
         return tuple(range(6))
     labels = [str(d) for d in directions]
-    rows = []
+    rows: list[int] = []
     for label in labels:
         if label not in WRENCH_LABELS or WRENCH_LABELS.index(label) in rows:
             raise InvalidParameterError('wrench directions', list(directions),
@@ -124,7 +136,8 @@ def _directions(directions):
     return tuple(sorted(rows))
 
 
-def describe_directions(basis: np.ndarray, labels: Sequence[str] = WRENCH_LABELS) -> list:
+def describe_directions(basis: ArrayLike,
+                        labels: Sequence[str] = WRENCH_LABELS) -> list[str]:
     """Write the span of some wrench directions as readable combinations of labels.
 
     Args:
@@ -142,7 +155,7 @@ def describe_directions(basis: np.ndarray, labels: Sequence[str] = WRENCH_LABELS
     """
     M = np.array(basis, dtype=float, ndmin=2)
     m, k = M.shape
-    pivots = []
+    pivots: list[int] = []
     for j in range(k):
         r = len(pivots)
         if r == m:
@@ -155,15 +168,15 @@ def describe_directions(basis: np.ndarray, labels: Sequence[str] = WRENCH_LABELS
         r = len(pivots)
         rest = np.abs(M[r:])
         rest[:, pivots] = 0.0
-        i, j = np.unravel_index(int(np.argmax(rest)), rest.shape)
-        if rest[i, j] == 0.0:
+        row, col = np.unravel_index(int(np.argmax(rest)), rest.shape)
+        if rest[row, col] == 0.0:
             break
-        _eliminate(M, r, r + int(i), int(j))
-        pivots.append(int(j))
-    out = []
+        _eliminate(M, r, r + int(row), int(col))
+        pivots.append(int(col))
+    out: list[str] = []
     for row in M[:len(pivots)]:
         big = float(np.abs(row).max())
-        terms = []
+        terms: list[str] = []
         for c, label in zip(row, labels):
             if abs(c) < _SHOWN * big:
                 continue
@@ -176,7 +189,7 @@ def describe_directions(basis: np.ndarray, labels: Sequence[str] = WRENCH_LABELS
     return out
 
 
-def _eliminate(M, r, i, j):
+def _eliminate(M: NDArray[np.float64], r: int, i: int, j: int) -> None:
     M[[r, i]] = M[[i, r]]
     M[r] /= M[r, j]
     for other in range(M.shape[0]):
@@ -184,7 +197,7 @@ def _eliminate(M, r, i, j):
             M[other] -= M[other, j] * M[r]
 
 
-def describe_screw(h: np.ndarray, tol: float = 1e-3) -> str:
+def describe_screw(h: NDArray[np.float64], tol: float = 1e-3) -> str:
     """Say what a single wrench [f; mu] at the end-effector origin is, physically.
 
     Returns:
@@ -205,11 +218,11 @@ def describe_screw(h: np.ndarray, tol: float = 1e-3) -> str:
     return text
 
 
-def _vec(v):
+def _vec(v: NDArray[np.float64]) -> str:
     return ', '.join(f'{x:.3g}' for x in np.where(np.abs(v) < 5e-4, 0.0, v))
 
 
-def _observable(A, rcond):
+def _observable(A: NDArray[np.float64], rcond: float) -> bool:
     k, n = A.shape
     if n < k:
         return False
@@ -217,7 +230,9 @@ def _observable(A, rcond):
     return bool(s[0] > 0.0 and s[-1] > rcond * s[0])
 
 
-def _refusal(A, rows, rcond, null, why):
+def _refusal(A: NDArray[np.float64], rows: tuple[int, ...], rcond: float,
+             null: NDArray[np.float64],
+             why: str) -> tuple[NDArray[np.float64], tuple[str, ...], str]:
     full = np.zeros((null.shape[1], 6))
     full[:, rows] = null.T
     labels = [WRENCH_LABELS[i] for i in rows]
@@ -237,7 +252,7 @@ def _refusal(A, rows, rcond, null, why):
     return full, unobservable, reason
 
 
-def estimate_wrench(J: np.ndarray, tau_ext: np.ndarray, damping: float = 0.0,
+def estimate_wrench(J: ArrayLike, tau_ext: ArrayLike, damping: float = 0.0,
                     rcond: float = DEFAULT_RCOND,
                     directions: Optional[Sequence[str]] = None) -> WrenchEstimate:
     """Estimate the wrench h_e the end effector exerts from tau_ext = J^T h_e.
