@@ -23,7 +23,6 @@ between the two without a Python loop over joints, and checks the caller's vecto
 """
 
 import math
-from typing import Any
 from typing import Optional
 from typing import Sequence
 
@@ -36,14 +35,14 @@ from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import NonFiniteError
 
 
-def is_coordinate_joint(joint: Any) -> bool:
+def is_coordinate_joint(joint: pin.JointModel) -> bool:
     """Say whether a Pinocchio joint model is usable as one generalized coordinate."""
     if joint.nv != 1:
         return False
     return joint.nq == 1 or is_continuous(joint)
 
 
-def is_continuous(joint: Any) -> bool:
+def is_continuous(joint: pin.JointModel) -> bool:
     """Say whether a joint is an unbounded revolute joint (nq = 2: cos, sin)."""
     return joint.nq == 2 and joint.nv == 1
 

@@ -30,11 +30,12 @@ A model is not thread-safe: it reuses one Data object, so use one model per thre
 
 import os
 import types
-from typing import Any
 from typing import Mapping
 from typing import Optional
 from typing import Sequence
+from typing import TypedDict
 from typing import Union
+from typing import Unpack
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -58,9 +59,20 @@ from manip_dynamics.core.terms import TermPlan
 from manip_dynamics.core.values import finite_vector
 from manip_dynamics.core.wrench import LWA
 
-__all__ = ['DEFAULT_GRAVITY', 'DynamicsModel', 'DynamicsTerms', 'TermPlan', 'as_gravity']
+__all__ = ['DEFAULT_GRAVITY', 'DynamicsModel', 'DynamicsTerms', 'ModelOptions', 'TermPlan',
+           'as_gravity']
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
+
+
+class ModelOptions(TypedDict, total=False):
+    """The keyword arguments the factories share (see :meth:`DynamicsModel.from_urdf`)."""
+
+    joints: Optional[Sequence[str]]
+    locked_joint_positions: Optional[Mapping[str, float]]
+    gravity: ArrayLike
+    armature: Optional[ArrayLike]
+    end_effector_frame: Optional[Frame]
 
 
 def as_gravity(g0: ArrayLike, what: str = 'gravity') -> NDArray[np.float64]:
@@ -107,7 +119,7 @@ class DynamicsModel:
     # -- construction -----------------------------------------------------------------
 
     @classmethod
-    def from_urdf(cls, urdf: str, **options: Any) -> 'DynamicsModel':
+    def from_urdf(cls, urdf: str, **options: Unpack[ModelOptions]) -> 'DynamicsModel':
         """Build from URDF text (e.g. a robot_description string).
 
         Keyword Args:
@@ -122,12 +134,12 @@ class DynamicsModel:
 
     @classmethod
     def from_urdf_file(cls, path: Union[str, 'os.PathLike[str]'],
-                       **options: Any) -> 'DynamicsModel':
+                       **options: Unpack[ModelOptions]) -> 'DynamicsModel':
         """Build from a URDF file path; see :meth:`from_urdf` for options."""
         return cls(robot_model.urdf_from_file(path), f"urdf file '{path}'", **options)
 
     @classmethod
-    def from_robot_name(cls, name: str, **options: Any) -> 'DynamicsModel':
+    def from_robot_name(cls, name: str, **options: Unpack[ModelOptions]) -> 'DynamicsModel':
         """Build from an example-robot-data robot name (e.g. 'panda', 'ur5')."""
         path = robot_model.urdf_path_from_robot_name(name)
         return cls(robot_model.urdf_from_file(path), f"robot_model '{name}'", **options)

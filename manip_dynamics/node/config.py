@@ -25,7 +25,6 @@ then the model the node would serve, with its gravity, payload and friction
 """
 
 import dataclasses
-from typing import Any
 from typing import Mapping
 from typing import Optional
 from typing import Sequence
@@ -41,7 +40,10 @@ from manip_dynamics.node.model_source import load_from_parameters
 from manip_dynamics.node.model_source import LOCKED_PREFIX
 from manip_dynamics.node.model_source import model_options
 from manip_dynamics.node.model_source import SOURCE_PARAMETERS
+from manip_dynamics.node.params_files import ParamsFile
 from manip_dynamics.node.schema import Schema
+from manip_dynamics.node.schema import Snapshot
+from manip_dynamics.node.schema import Value
 
 #: The node's name when it runs without a namespace.
 DEFAULT_FQN = '/dynamics_node'
@@ -49,7 +51,7 @@ DEFAULT_FQN = '/dynamics_node'
 ROS_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 
 
-def apply_parameters(model: DynamicsModel, params: Any) -> Friction:
+def apply_parameters(model: DynamicsModel, params: Snapshot) -> Friction:
     """Set a parameter snapshot's gravity and payload on ``model``; return its Friction.
 
     Args:
@@ -82,18 +84,20 @@ class Config:
         friction: The snapshot's friction.
     """
 
-    files: list
+    files: list[ParamsFile]
     fqn: str
-    values: dict
-    unknown: list
-    params: Any
+    values: dict[str, Value]
+    unknown: list[str]
+    params: Snapshot
     model: DynamicsModel
     friction: Friction
 
 
-def _normalised(schema: Schema, values: Mapping[str, Any]) -> tuple:
+def _normalised(schema: Schema,
+                values: Mapping[str, Value]) -> tuple[dict[str, Value], list[str]]:
     """Return (values as the node takes them, unknown names)."""
-    given, unknown = {}, []
+    given: dict[str, Value] = {}
+    unknown: list[str] = []
     for name, value in values.items():
         spec = schema.spec(name)
         if spec is None:
@@ -116,7 +120,7 @@ def _normalised(schema: Schema, values: Mapping[str, Any]) -> tuple:
 
 
 def load_config(paths: Sequence[str], fqn: str = DEFAULT_FQN,
-                overrides: Optional[Mapping[str, Any]] = None,
+                overrides: Optional[Mapping[str, Value]] = None,
                 schema: Optional[Schema] = None) -> Config:
     """Read params files as dynamics_node ``fqn`` would and load the model they name.
 
@@ -141,7 +145,8 @@ def load_config(paths: Sequence[str], fqn: str = DEFAULT_FQN,
     merged = params_files.node_values(files, fqn)
     merged.update(overrides or {})
     given, unknown = _normalised(schema, merged)
-    sources = {name: given.get(name, schema.spec(name).default) for name in SOURCE_PARAMETERS}
+    sources = {name: given.get(name, schema.require(name).default)
+               for name in SOURCE_PARAMETERS}
     locked = {name: value for name, value in given.items() if name.startswith(LOCKED_PREFIX)}
     model = load_from_parameters(sources, model_options(given.get, locked))
     if model is None:

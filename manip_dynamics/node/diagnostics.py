@@ -24,14 +24,28 @@
 """
 
 import time
+from typing import Optional
+from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
 import numpy as np
+from numpy.typing import NDArray
+from rclpy.impl.rcutils_logger import RcutilsLogger
+from rclpy.node import Node
 
 from manip_dynamics.core.checks import model_checks
 from manip_dynamics.node.health import CAVEATS
+from manip_dynamics.node.health import SampleStats
+
+if TYPE_CHECKING:
+    from manip_dynamics.node.inputs import ReferenceLatch
+    from manip_dynamics.node.inputs import WrenchLatch
+    from manip_dynamics.node.served_model import ServedModel
+
+#: (q, qd) of a sample: positions [rad or m] and velocities (None: the sample had none).
+State = tuple[NDArray[np.float64], Optional[NDArray[np.float64]]]
 
 THROTTLE_S = 2.0
 #: Largest relative |N + N^T| of N = Bdot - 2C (finite-difference Bdot) deemed skew.
@@ -41,19 +55,19 @@ SKEW_TOLERANCE = 1e-5
 class ThrottledLog:
     """The node's logger, throttled per kind of fault.
 
-    rclpy's own ``throttle_duration_sec`` inspects the caller's frame on every call
-    (~0.5 ms measured here), which would make each rejected message cost more than a
-    computed one; this check costs a dictionary look-up.
+    rclpy's own ``throttle_duration_sec`` inspects the caller's frame on every call,
+    which would make each rejected message cost more than a computed one; this check
+    costs a dictionary look-up.
 
     Args:
         logger: The rclpy logger.
     """
 
-    def __init__(self, logger):
+    def __init__(self, logger: RcutilsLogger) -> None:
         self.logger = logger
-        self._after = {}
+        self._after: dict[str, float] = {}
 
-    def allow(self, key):
+    def allow(self, key: str) -> bool:
         """Say whether kind ``key`` may log now (at most once per THROTTLE_S)."""
         now = time.monotonic()
         if now < self._after.get(key, 0.0):
@@ -61,17 +75,17 @@ class ThrottledLog:
         self._after[key] = now + THROTTLE_S
         return True
 
-    def warning(self, key, text):
+    def warning(self, key: str, text: str) -> None:
         """Log a warning of kind ``key`` unless one was logged within THROTTLE_S."""
         if self.allow(key):
             self.logger.warning(text)
 
-    def info(self, key, text):
+    def info(self, key: str, text: str) -> None:
         """Log an info line of kind ``key`` unless one was logged within THROTTLE_S."""
         if self.allow(key):
             self.logger.info(text)
 
-    def error(self, key, text):
+    def error(self, key: str, text: str) -> None:
         """Log an error of kind ``key`` unless one was logged within THROTTLE_S."""
         if self.allow(key):
             self.logger.error(text)
@@ -91,12 +105,12 @@ class Staleness:
         episodes: How many times the input went stale.
     """
 
-    def __init__(self, log):
+    def __init__(self, log: ThrottledLog) -> None:
         self.log = log
         self.stale = False
         self.episodes = 0
 
-    def check(self, stats, served, now):
+    def check(self, stats: SampleStats, served: Optional['ServedModel'], now: float) -> None:
         """Mark the input stale (warning, filter restart) once its last sample is too old."""
         last = stats.last_sample
         if last is None or self.stale or served is None:
@@ -106,12 +120,13 @@ class Staleness:
         if age > timeout:
             self.stale = True
             self.episodes += 1
-            served.differentiator.reset()
+            if served.differentiator is not None:
+                served.differentiator.reset()
             self.log.warning('stale', f'no joint_states for {age:.2f} s (joint_state_timeout '
                              f'{timeout} s): nothing is published until a new sample '
                              f'arrives ({self.episodes} times stale so far)')
 
-    def resumed(self):
+    def resumed(self) -> None:
         """Note that a sample arrived while the input was stale."""
         self.stale = False
         self.log.info('resumed', f'joint_states resumed ({self.episodes} times stale so far)')
@@ -135,13 +150,13 @@ class GraphWatch:
     TWIN_CHECK_S = 10.0
     CLOCK_GRACE_S = 3.0
 
-    def __init__(self, node, log, started):
+    def __init__(self, node: Node, log: ThrottledLog, started: float) -> None:
         self.node = node
         self.log = log
         self.started = started
         self.twin_warned = False
 
-    def check(self, now, stats):
+    def check(self, now: float, stats: SampleStats) -> None:
         """Run the checks (from a timer on the steady clock)."""
         node = self.node
         if not self.twin_warned and now - self.started <= self.TWIN_CHECK_S:
@@ -159,13 +174,15 @@ class GraphWatch:
                              'simulator clock or set use_sim_time false')
 
 
-def _text(value):
+def _text(value: object) -> str:
     if value is None:
         return ''
     return f'{value:.6g}' if isinstance(value, float) else str(value)
 
 
-def report(name, now, stats, served, last_state, stale, wrench, reference):
+def report(name: str, now: float, stats: SampleStats, served: Optional['ServedModel'],
+           last_state: Optional[State], stale: bool, wrench: 'WrenchLatch',
+           reference: 'ReferenceLatch') -> DiagnosticArray:
     """Return the /diagnostics statuses of the node (without the header stamp).
 
     Args:
@@ -203,8 +220,9 @@ def report(name, now, stats, served, last_state, stale, wrench, reference):
         model = served.model
         status = DiagnosticStatus(name=f'{name}: model', hardware_id=model.source)
         status.level, status.message = DiagnosticStatus.OK, 'no state yet'
-        values = {'source': model.source, 'joints': model.n, 'base_frame': model.base_frame,
-                  'end_effector_frame': model.end_effector_frame}
+        values: dict[str, object] = {
+            'source': model.source, 'joints': model.n, 'base_frame': model.base_frame,
+            'end_effector_frame': model.end_effector_frame}
         if last_state is not None:
             q, qd = last_state
             checks = model_checks(model, q, np.zeros(model.n) if qd is None else qd)

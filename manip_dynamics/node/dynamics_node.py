@@ -40,6 +40,12 @@ import difflib
 import sys
 import time
 import traceback
+from typing import Any
+from typing import Callable
+from typing import Optional
+from typing import Sequence
+from typing import TYPE_CHECKING
+from typing import Union
 
 import rclpy
 from rclpy.clock import Clock
@@ -60,17 +66,27 @@ from manip_dynamics.node.health import SampleStats
 from manip_dynamics.node.inputs import ReferenceLatch
 from manip_dynamics.node.inputs import Rejection
 from manip_dynamics.node.inputs import WrenchLatch
+from manip_dynamics.node.interface import Endpoint
 from manip_dynamics.node.model_source import load_from_parameters
 from manip_dynamics.node.model_source import SOURCE_PARAMETERS
 from manip_dynamics.node.outputs import OutputSet
 from manip_dynamics.node.parameters import ParameterManager
+from manip_dynamics.node.params_files import ParamsFile
 from manip_dynamics.node.payload_feature import PayloadFeature
 from manip_dynamics.node.rclpy_adapter import AtomicParameterService
 from manip_dynamics.node.rclpy_adapter import check_rclpy
 from manip_dynamics.node.rclpy_adapter import parameter_overrides
 from manip_dynamics.node.resets import Resets
+from manip_dynamics.node.schema import Snapshot
 from manip_dynamics.node.serve import SampleServer
 from manip_dynamics.node.served_model import ServedModel
+
+if TYPE_CHECKING:
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+    from trajectory_msgs.msg import JointTrajectory
 
 NODE_NAME = 'dynamics_node'
 #: Parameters rclpy declares itself.
@@ -89,7 +105,7 @@ class DynamicsNode(Node):
             a usable configuration (the process then exits 1, see runtime.run_node).
     """
 
-    def __init__(self, params_files=(), **kwargs):
+    def __init__(self, params_files: Sequence[ParamsFile] = (), **kwargs: Any) -> None:
         check_rclpy()
         kwargs.setdefault('start_parameter_services', False)
         super().__init__(NODE_NAME, **kwargs)
@@ -131,7 +147,7 @@ class DynamicsNode(Node):
         self.create_timer(GRAPH_PERIOD_S, self._guarded('graph', self._check_graph),
                           clock=steady)
         #: The last robot_description text submitted (or served from the start).
-        self._description = None if served is None else served.model.urdf
+        self._description: Optional[str] = None if served is None else served.model.urdf
         if served is None:
             self._serve(interface.BY_NAME['robot_description'])
             self.get_logger().info('waiting for the robot_description topic')
@@ -141,7 +157,7 @@ class DynamicsNode(Node):
 
     # -- start-up -------------------------------------------------------------------------
 
-    def _load_model(self):
+    def _load_model(self) -> Optional[ServedModel]:
         """Declare the parameters around loading the model; return the ServedModel or None."""
         parameters = self.parameters
         parameters.declare(SOURCE_PARAMETERS, None)
@@ -159,7 +175,7 @@ class DynamicsNode(Node):
             served.configure(snapshot)
         return served
 
-    def _check_given_parameters(self, files):
+    def _check_given_parameters(self, files: Sequence[ParamsFile]) -> None:
         """Warn about params files that reach nothing here, and parameters we do not know."""
         logger = self.get_logger()
         fqn = self.get_fully_qualified_name()
@@ -179,7 +195,7 @@ class DynamicsNode(Node):
                 hint = f' (did you mean {close[0]}?)' if close else ''
                 logger.warning(f"unknown parameter '{name}' ignored{hint}")
 
-    def _log_ready(self, served):
+    def _log_ready(self, served: ServedModel) -> None:
         model = served.model
         self.get_logger().info(
             f'serving {model.n} joints of {model.source} '
@@ -195,19 +211,19 @@ class DynamicsNode(Node):
 
     # -- callbacks ------------------------------------------------------------------------
 
-    def _serve(self, endpoint):
+    def _serve(self, endpoint: Endpoint) -> Any:
         """Create a subscription or service of the table, its callback guarded."""
         where = endpoint.name.removeprefix('~/')
         return interface.create(self, endpoint,
                                 self._guarded(where, interface.resolve(self, endpoint.handler)))
 
-    def _guarded(self, where, callback):
+    def _guarded(self, where: str, callback: Callable[..., Any]) -> Callable[..., Any]:
         """Wrap a callback so that an unexpected exception cannot end the node.
 
         A service callback's response is returned; after an exception, the request's
         response unchanged (a Trigger's success is then false).
         """
-        def run(*args):
+        def run(*args: Any) -> Any:
             try:
                 return callback(*args)
             except Exception as err:  # noqa: B902 - the node must outlive a bug here
@@ -215,7 +231,7 @@ class DynamicsNode(Node):
                 return args[1] if len(args) == 2 else None
         return run
 
-    def _callback_failed(self, where, err):
+    def _callback_failed(self, where: str, err: Exception) -> None:
         """Log an unexpected callback exception (throttled), unless shutting down."""
         if not self.context.ok():
             return  # a signal shut the context down under a running callback: a stop
@@ -225,33 +241,34 @@ class DynamicsNode(Node):
                        f'{where}: unexpected {type(err).__name__}: {err}; nothing published '
                        f'for this message, still serving\n{traceback.format_exc()}')
 
-    def _on_joint_state(self, msg):
+    def _on_joint_state(self, msg: 'JointState') -> None:
         try:
             if self.server.serve(msg) and self.staleness.stale:
                 self.staleness.resumed()
         except Exception as err:  # noqa: B902 - see _guarded
             self._callback_failed('joint_states', err)
 
-    def _on_wrench(self, msg):
+    def _on_wrench(self, msg: 'WrenchStamped') -> None:
         served = self.server.served
         if served is not None:
             now = time.monotonic()
             self._receive(self.wrench, lambda: self.wrench.receive(msg, served, now))
 
-    def _on_reference(self, msg):
+    def _on_reference(self, msg: 'JointTrajectory') -> None:
         served = self.server.served
         if served is not None:
             now = time.monotonic()
             self._receive(self.reference, lambda: self.reference.receive(msg, served, now))
 
-    def _receive(self, latch, receive):
+    def _receive(self, latch: Union[WrenchLatch, ReferenceLatch],
+                 receive: Callable[[], None]) -> None:
         try:
             receive()
         except Rejection as err:
             self.log.warning(err.key, f'~/{latch.topic} rejected: {err} ({latch.rejected} '
                              f'{latch.topic} messages rejected so far)')
 
-    def _on_description(self, msg):
+    def _on_description(self, msg: 'String') -> None:
         # robot_state_publisher republishes its description (on a parameter change, a
         # restart): the same text again changes nothing, the estimators keep their state.
         if msg.data == self._description:
@@ -262,17 +279,17 @@ class DynamicsNode(Node):
         self.loader.submit(msg.data, served_model.model_options(parameters),
                            parameters.override('command_joints'))
 
-    def _swap_loaded_models(self):
+    def _swap_loaded_models(self) -> None:
         """Serve the models the loader has built (on the executor, between two samples)."""
         for served, notes, error in self.loader.results():
-            if error is None:
+            if served is not None:  # loaded (error is None): adopt and configure it
                 try:
                     notes += [f'{name} is zeros (it had values for another robot)' for name in
                               self.parameters.adopt(served.model, served.parameter_values())]
                     served.configure(self.parameters.snapshot)
                 except DynamicsError as err:
                     error = err
-            if error is not None:
+            if served is None or error is not None:
                 self.get_logger().error(f'robot_description topic rejected, keeping the '
                                         f'current model: {error}')
                 continue
@@ -285,7 +302,7 @@ class DynamicsNode(Node):
             self._log_ready(served)
             self.payload.publish(served)
 
-    def _on_parameters(self, snapshot, names):
+    def _on_parameters(self, snapshot: Snapshot, names: list[str]) -> None:
         served = self.server.served
         if served is None:
             return
@@ -297,16 +314,17 @@ class DynamicsNode(Node):
         if any(name.startswith('payload.') for name in names):
             self.payload.publish(served)
 
-    def _reset_external_estimate(self):
+    def _reset_external_estimate(self) -> Optional[str]:
         served = self.server.served
         return None if served is None else served.external_torques.reset()
 
-    def _on_reset_estimator(self, request, response):
+    def _on_reset_estimator(self, request: 'Trigger.Request',
+                            response: 'Trigger.Response') -> 'Trigger.Response':
         response.success, response.message = self.resets.reset()
         self.get_logger().info(f'~/reset_estimator: {response.message}')
         return response
 
-    def _check_stale(self):
+    def _check_stale(self) -> None:
         self._swap_loaded_models()
         now = time.monotonic()
         served = self.server.served
@@ -314,10 +332,10 @@ class DynamicsNode(Node):
         if served is not None:
             self.wrench.expire(now, served.params.wrench_timeout)
 
-    def _check_graph(self):
+    def _check_graph(self) -> None:
         self.graph.check(time.monotonic(), self.stats)
 
-    def _publish_diagnostics(self):
+    def _publish_diagnostics(self) -> None:
         msg = diagnostics.report(self.get_fully_qualified_name(), time.monotonic(),
                                  self.stats, self.server.served, self.server.last_state,
                                  self.staleness.stale, self.wrench, self.reference)
@@ -329,12 +347,12 @@ class DynamicsNode(Node):
         self.topics['/diagnostics'].publish(msg)
 
 
-def main(args=None):
+def main(args: Optional[list[str]] = None) -> int:
     """Run dynamics_node until SIGINT/SIGTERM (exit 0); exit 1 on a configuration error."""
     return runtime.main_of(lambda: _run(sys.argv if args is None else args))
 
 
-def _run(argv):
+def _run(argv: list[str]) -> int:
     try:
         argv, files = params_files.prepare(argv)
     except ConfigurationError as err:

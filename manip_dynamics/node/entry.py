@@ -14,8 +14,8 @@
 
 """The dynamics_node console script: a clean stop from the first instant.
 
-Importing rclpy, Pinocchio and numpy takes about half a second; a SIGINT or SIGTERM in
-that time would end the process with a KeyboardInterrupt traceback or by the signal
+Importing rclpy, Pinocchio and numpy takes a while; a SIGINT or SIGTERM in that time
+would end the process with a KeyboardInterrupt traceback or by the signal
 (exit -2 / -15). This module imports nothing heavy: it installs handlers that end the
 process with exit code 0 at once (nothing runs yet that needs a clean-up), then imports
 the node, whose runtime takes the signals over (and ignores a second one while it stops).
@@ -26,7 +26,9 @@ import signal
 import sys
 
 
-def _stop(signum, frame):
+def _stop(signum: int, frame: object) -> None:
+    # frame is typed object, not Optional[FrameType]: importing typing for it would delay
+    # the handlers this module exists to install first.
     # Nothing has started yet (rclpy is not even initialised): end the process here.
     # Not SystemExit: the interpreter restores the default action of every handled
     # signal while it finalizes, and a second Ctrl-C then would end the process by the
@@ -40,7 +42,7 @@ def _stop(signum, frame):
     os._exit(0)
 
 
-def dynamics_node():
+def dynamics_node() -> int:
     """Run the node with signal handlers in place first (see dynamics_node.main)."""
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _stop)

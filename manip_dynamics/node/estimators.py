@@ -31,16 +31,18 @@ through :class:`TorqueEstimator`; ``external_torque_estimator`` chooses one of
 """
 
 from typing import Any
-from typing import Dict
+from typing import Callable
 from typing import Optional
 from typing import Protocol
 
 import numpy as np
+from numpy.typing import NDArray
 
 from manip_dynamics.core.estimation import external_torques
 from manip_dynamics.core.observer import MomentumObserver
 from manip_dynamics.core.observer import ResidualTare
 from manip_dynamics.core.terms import DynamicsTerms
+from manip_dynamics.node.schema import Snapshot
 
 
 class TorqueEstimator(Protocol):
@@ -58,11 +60,11 @@ class TorqueEstimator(Protocol):
     last_restart: Optional[str]
     last_skip: Optional[str]
 
-    def configure(self, params: Any) -> None:
+    def configure(self, params: Snapshot) -> None:
         """Apply a parameter snapshot (gains, gaps); the estimate's state is kept."""
 
-    def update(self, t: float, terms: DynamicsTerms, tau_meas: np.ndarray,
-               out: np.ndarray) -> None:
+    def update(self, t: float, terms: DynamicsTerms, tau_meas: NDArray[np.float64],
+               out: NDArray[np.float64]) -> None:
         """Estimate tau_ext [N·m] for one sample into ``out``.
 
         Args:
@@ -81,7 +83,7 @@ class TorqueEstimator(Protocol):
     def reset(self) -> str:
         """Tare the estimate (``~/reset_estimator``); return what was reset, as a phrase."""
 
-    def status(self) -> Dict[str, Any]:
+    def status(self) -> dict[str, Any]:
         """Return the estimator's own /diagnostics values."""
 
 
@@ -102,19 +104,19 @@ class ObserverEstimator:
     #: Consecutive samples with older stamps after which the clock is taken as reset.
     OLDER_LIMIT = 10
 
-    def __init__(self, n: int):
+    def __init__(self, n: int) -> None:
         self.observer = MomentumObserver(n, 50.0)
         self.last_restart: Optional[str] = None
         self.last_skip: Optional[str] = None
         self._older = 0
 
-    def configure(self, params: Any) -> None:
+    def configure(self, params: Snapshot) -> None:
         """Take ``observer_gain`` and ``joint_state_timeout`` (the longest integrated gap)."""
         self.observer.gain = params.observer_gain
         self.observer.max_gap = params.joint_state_timeout
 
-    def update(self, t: float, terms: DynamicsTerms, tau_meas: np.ndarray,
-               out: np.ndarray) -> None:
+    def update(self, t: float, terms: DynamicsTerms, tau_meas: NDArray[np.float64],
+               out: NDArray[np.float64]) -> None:
         """Step the observer to stamp ``t``, or skip a repeated or older stamp."""
         observer = self.observer
         last = observer.stamp
@@ -144,7 +146,7 @@ class ObserverEstimator:
         return ('momentum observer restarts at the next sample with efforts: the estimate '
                 'is 0 there and follows the external torques from then on')
 
-    def status(self) -> Dict[str, Any]:
+    def status(self) -> dict[str, Any]:
         """Return the observer's gain."""
         return {'observer_gain': self.observer.gain}
 
@@ -158,17 +160,17 @@ class InverseDynamicsEstimator:
 
     name = 'inverse_dynamics'
 
-    def __init__(self, n: int):
+    def __init__(self, n: int) -> None:
         self.tare = ResidualTare(n)
         self.last_restart: Optional[str] = None
         self.last_skip: Optional[str] = None
         self._residual = np.zeros(n)
 
-    def configure(self, params: Any) -> None:
+    def configure(self, params: Snapshot) -> None:
         """Nothing to configure: qdd comes with the terms (``acceleration_source``)."""
 
-    def update(self, t: float, terms: DynamicsTerms, tau_meas: np.ndarray,
-               out: np.ndarray) -> None:
+    def update(self, t: float, terms: DynamicsTerms, tau_meas: NDArray[np.float64],
+               out: NDArray[np.float64]) -> None:
         """Write tau_meas - tau - bias into ``out``."""
         self.tare.update(external_torques(tau_meas, terms, self._residual), out=out)
         self.last_restart = self.tare.last_restart
@@ -182,10 +184,11 @@ class InverseDynamicsEstimator:
         return ('inverse-dynamics estimate: the residual of the next sample with efforts '
                 'becomes the bias subtracted from then on')
 
-    def status(self) -> Dict[str, Any]:
+    def status(self) -> dict[str, Any]:
         """Return the norm of the bias subtracted."""
         return {'inverse_dynamics_bias_norm': float(np.linalg.norm(self.tare.bias))}
 
 
 #: The estimators by their ``external_torque_estimator`` name.
-ESTIMATORS = {cls.name: cls for cls in (ObserverEstimator, InverseDynamicsEstimator)}
+ESTIMATORS: dict[str, Callable[[int], TorqueEstimator]] = {
+    cls.name: cls for cls in (ObserverEstimator, InverseDynamicsEstimator)}

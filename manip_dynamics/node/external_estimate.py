@@ -34,15 +34,29 @@ unobservable directions named when J is near-singular or has too few joints.
 """
 
 import math
+from typing import Any
+from typing import Optional
+from typing import TYPE_CHECKING
+from typing import TypedDict
 
 import numpy as np
+from numpy.typing import NDArray
 
 from manip_dynamics.core.contact import ContactDetector
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.errors import NonFiniteError
+from manip_dynamics.core.model import DynamicsModel
+from manip_dynamics.core.terms import DynamicsTerms
 from manip_dynamics.core.wrench_estimate import DEFAULT_RCOND
 from manip_dynamics.core.wrench_estimate import estimate_wrench
+from manip_dynamics.core.wrench_estimate import WrenchEstimate
+from manip_dynamics.node.diagnostics import ThrottledLog
 from manip_dynamics.node.estimators import ESTIMATORS
+from manip_dynamics.node.estimators import TorqueEstimator
+from manip_dynamics.node.schema import Snapshot
+
+if TYPE_CHECKING:
+    from manip_dynamics.node.outputs import Sample
 
 #: The terms every estimator reads (the outputs that need the estimate declare them).
 ESTIMATE_TERMS = frozenset(('B', 'C', 'g', 'friction', 'external', 'tau'))
@@ -58,6 +72,19 @@ SKIP_CAUSES = {
 }
 #: /diagnostics turns WARN when more than this share of a period's samples was skipped.
 SKIP_WARN_SHARE = 0.01
+
+
+class _Window(TypedDict):
+    """What the stamps did in one /diagnostics period."""
+
+    samples: int
+    skipped: int
+    stamp_restarts: int
+    cause: Optional[str]
+
+
+def _new_window() -> _Window:
+    return {'samples': 0, 'skipped': 0, 'stamp_restarts': 0, 'cause': None}
 
 
 class ExternalTorques:
@@ -80,36 +107,36 @@ class ExternalTorques:
             skipped by their stamps, by cause.
     """
 
-    def __init__(self, model):
+    def __init__(self, model: DynamicsModel) -> None:
         n = model.n
         self.model = model
-        self.estimator = None
+        self.estimator: Optional[TorqueEstimator] = None
         self.detector = ContactDetector(np.zeros(n), names=model.joint_names)
         self.tau_ext = np.zeros(n)
         self.detecting = False
         self.running = False
         self.damping = 0.0
-        self.directions = None
+        self.directions: Optional[tuple[str, ...]] = None
         self.in_end_effector_axes = False
         self.wrench_frame = model.base_frame
-        self.last_wrench = None
+        self.last_wrench: Optional[WrenchEstimate] = None
         self.wrench_refusals = 0
         self._wrench_calls = 0
         self.samples = 0
         self.failures = 0
         self.restarts = 0
-        self.last_restart = None
+        self.last_restart: Optional[tuple[str, float]] = None
         self.skipped = {cause: 0 for cause in SKIP_CAUSES}
-        self._window = {'samples': 0, 'skipped': 0, 'stamp_restarts': 0, 'cause': None}
-        self._sec0 = None
-        self._t = None
+        self._window = _new_window()
+        self._sec0: Optional[int] = None
+        self._t: Optional[float] = None
 
     @property
-    def name(self):
+    def name(self) -> Optional[str]:
         """The ``external_torque_estimator`` in use."""
         return None if self.estimator is None else self.estimator.name
 
-    def configure(self, params):
+    def configure(self, params: Snapshot) -> None:
         """Apply a parameter snapshot between two samples; the estimate's state is kept.
 
         Choosing another estimator starts it afresh (a new estimator, contact ends); a
@@ -120,9 +147,9 @@ class ExternalTorques:
             if self.estimator is not None:
                 self.detector.reset()
                 self.running = False
-            self.estimator = ESTIMATORS[name](self.model.n)
-            self.estimator.restart('first' if self.samples == 0 else 'estimator')
-        self.estimator.configure(params)
+            estimator = self.estimator = ESTIMATORS[name](self.model.n)
+            estimator.restart('first' if self.samples == 0 else 'estimator')
+        self._estimator.configure(params)
         contact = params.contact
         self.detector.configure(contact.torque_thresholds or np.zeros(self.model.n),
                                 contact.release_ratio, contact.force_threshold)
@@ -135,24 +162,31 @@ class ExternalTorques:
         self.wrench_frame = (self.model.end_effector_frame if self.in_end_effector_axes
                              else self.model.base_frame)
 
-    def restart(self, reason):
+    @property
+    def _estimator(self) -> TorqueEstimator:
+        """The estimator in use (the first :meth:`configure` chooses it)."""
+        if self.estimator is None:
+            raise DynamicsError('external-torque estimate: no estimator configured yet')
+        return self.estimator
+
+    def restart(self, reason: str) -> None:
         """Restart the estimator at the next sample (a new model, ...)."""
-        self.estimator.restart(reason)
+        self._estimator.restart(reason)
         self.running = False
 
-    def reset(self):
+    def reset(self) -> str:
         """Tare the estimate in use (``~/reset_estimator``); return what was reset."""
         self.detector.reset()
         self.running = False
-        return self.estimator.reset()
+        return self._estimator.reset()
 
-    def idle(self):
+    def idle(self) -> None:
         """Note a sample with efforts that did not need the estimate: restart when it does."""
         if self.running:
-            self.estimator.restart('paused')
+            self._estimator.restart('paused')
             self.running = False
 
-    def update(self, terms, sample, log):
+    def update(self, terms: DynamicsTerms, sample: 'Sample', log: ThrottledLog) -> None:
         """Estimate tau_ext for one sample, then detect contact; set ``sample.tau_ext``.
 
         Args:
@@ -164,14 +198,16 @@ class ExternalTorques:
         stamp = sample.header.stamp
         if self._sec0 is None:
             self._sec0 = stamp.sec
+        sec0 = self._sec0
         # Relative to the first stamp: 1 ms steps stay exact to 1e-16 s, not 2e-7 s.
-        t = (stamp.sec - self._sec0) + 1e-9 * stamp.nanosec
+        t = (stamp.sec - sec0) + 1e-9 * stamp.nanosec
         tau_ext = self.tau_ext
-        estimator = self.estimator
+        estimator = self._estimator
         window = self._window
         window['samples'] += 1
         try:
             self.running = True
+            assert sample.tau_meas is not None  # the hot path estimates samples with efforts
             estimator.update(t, terms, sample.tau_meas, tau_ext)
             skip = estimator.last_skip
             if skip is not None:
@@ -182,7 +218,7 @@ class ExternalTorques:
             restart = estimator.last_restart
             if restart is not None:
                 self.restarts += 1
-                self.last_restart = (restart, self._sec0 + t)
+                self.last_restart = (restart, sec0 + t)
                 if restart == 'stamp':
                     window['stamp_restarts'] += 1
                     window['cause'] = 'older_stamp'
@@ -194,7 +230,8 @@ class ExternalTorques:
                 force = None
                 if detector.force_threshold > 0.0:
                     result = sample.wrench
-                    force = result.wrench[:3] if result.ok else None
+                    wrench = None if result is None else result.wrench
+                    force = None if wrench is None else wrench[:3]
                 sample.in_contact = detector.update(tau_ext, force, t)
         except Exception as err:  # noqa: B902 - the estimate is optional: whatever fails in
             # it (a DynamicsError as a rule) skips it for this sample; ~/torques is served
@@ -211,7 +248,7 @@ class ExternalTorques:
         if self.detecting and self.detector.rising_edge:
             log.warning('contact', self.onset_text(tau_ext, t))
 
-    def _skipped(self, cause, t, log):
+    def _skipped(self, cause: str, t: float, log: ThrottledLog) -> None:
         """Count a sample the estimator skipped by its stamp, and warn (throttled)."""
         self.skipped[cause] += 1
         window = self._window
@@ -219,10 +256,10 @@ class ExternalTorques:
         window['cause'] = cause
         total = sum(self.skipped.values())
         log.warning(f'stamps:{cause}', f'{self.name}: {total} samples skipped so far, the '
-                    f'last at stamp {self._sec0 + t:.9f} s: {SKIP_CAUSES[cause]}; the '
+                    f'last at stamp {self._origin + t:.9f} s: {SKIP_CAUSES[cause]}; the '
                     'estimate needs one stream with increasing header stamps')
 
-    def wrench(self, terms, tau_ext):
+    def wrench(self, terms: DynamicsTerms, tau_ext: NDArray[np.float64]) -> WrenchEstimate:
         """Return the WrenchEstimate of tau_ext (base axes) at the sample's J."""
         J = terms.J if terms.J is not None else self.model.jacobian(terms.q)
         result = estimate_wrench(J, tau_ext, self.damping, DEFAULT_RCOND, self.directions)
@@ -232,18 +269,19 @@ class ExternalTorques:
             self.wrench_refusals += 1
         return result
 
-    def onset_text(self, tau_ext, t):
+    def onset_text(self, tau_ext: NDArray[np.float64], t: float) -> str:
         """Return the WARN line of a contact onset: which joints (or the force) crossed."""
         d = self.detector
         parts = [f'{name} {tau_ext[i]:+.3g} N·m (threshold {d.thresholds[i]:g})'
                  for i, name in zip(d.onset_joints, d.onset_joint_names)]
-        if d.onset_force and self.last_wrench is not None and self.last_wrench.ok:
-            force = float(np.linalg.norm(self.last_wrench.wrench[:3]))
+        wrench = None if self.last_wrench is None else self.last_wrench.wrench
+        if d.onset_force and wrench is not None:
+            force = float(np.linalg.norm(wrench[:3]))
             parts.append(f'estimated force {force:.3g} N (threshold {d.force_threshold:g})')
-        return (f'contact #{d.onset_count} at stamp {self._sec0 + t:.3f} s '
+        return (f'contact #{d.onset_count} at stamp {self._origin + t:.3f} s '
                 f'({self.name}): over threshold: {", ".join(parts)}')
 
-    def status(self):
+    def status(self) -> tuple[bool, str, dict[str, Any]]:
         """Return (warn, message, values) for /diagnostics; starts a new reporting window.
 
         warn is True when the last wrench estimate of the window was refused (the message
@@ -253,7 +291,7 @@ class ExternalTorques:
         any wrench estimate (nobody asks for one) reports none.
         """
         d = self.detector
-        values = {
+        values: dict[str, Any] = {
             'estimator': self.name,
             'samples_estimated': self.samples,
             'estimate_failures': self.failures,
@@ -263,7 +301,7 @@ class ExternalTorques:
             'samples_skipped_same_stamp': self.skipped['same_stamp'],
             'samples_skipped_older_stamp': self.skipped['older_stamp'],
         }
-        values.update(self.estimator.status())
+        values.update(self._estimator.status())
         values.update({
             'contact_detection': 'on' if self.detecting else 'off',
             'in_contact': d.in_contact,
@@ -290,13 +328,19 @@ class ExternalTorques:
         problems = []
         if result is not None and not result.ok:
             problems.append(f'~/estimated_wrench not published: {result.reason}')
-        if stamps_warn:
+        cause = window['cause']
+        if stamps_warn and cause is not None:
             problems.append(f'{broken} of {window["samples"]} samples in this period skipped '
-                            f'or restarted the estimate: {SKIP_CAUSES[window["cause"]]}')
+                            f'or restarted the estimate: {SKIP_CAUSES[cause]}')
         if problems:
             message = '; '.join(problems)
-        self._window = {'samples': 0, 'skipped': 0, 'stamp_restarts': 0, 'cause': None}
+        self._window = _new_window()
         return bool(problems), message, values
 
-    def _stamp(self, t):
-        return '' if t is None else f'{self._sec0 + t:.3f}'
+    @property
+    def _origin(self) -> int:
+        """The first sample's stamp [s] (whole seconds), the origin of the relative t."""
+        return 0 if self._sec0 is None else self._sec0
+
+    def _stamp(self, t: Optional[float]) -> str:
+        return '' if t is None else f'{self._origin + t:.3f}'

@@ -19,6 +19,8 @@ per-sample compute time over a reporting window; :func:`classify` maps the
 error that rejected a sample to its /diagnostics counter.
 """
 
+from typing import Optional
+
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import ForeignSampleError
 from manip_dynamics.core.errors import MissingJointError
@@ -30,7 +32,7 @@ REJECT_REASONS = ('missing_joint', 'duplicate_joint', 'length_mismatch', 'non_fi
                   'overflow', 'internal', 'other')
 
 
-def classify(err):
+def classify(err: Exception) -> str:
     """Map an exception raised for a sample to 'ignored' or one of REJECT_REASONS."""
     if isinstance(err, ForeignSampleError):
         return 'ignored'
@@ -54,26 +56,26 @@ CAVEATS = {
 class SampleStats:
     """Counts and compute time of samples, totals plus a window reset at each report."""
 
-    def __init__(self, now):
+    def __init__(self, now: float) -> None:
         self.accepted = 0
         self.rejected = dict.fromkeys(REJECT_REASONS, 0)
         self.ignored = 0
-        self.skipped = {}
+        self.skipped: dict[str, int] = {}
         #: Accepted samples served with a caveat, by kind (see :data:`CAVEATS`).
         self.caveats = dict.fromkeys(CAVEATS, 0)
         self._window_caveats = dict.fromkeys(CAVEATS, 0)
-        self.last_sample = None
+        self.last_sample: Optional[float] = None
         self._window_start = now
         self._window_count = 0
         self._compute_sum = 0.0
         self._compute_max = 0.0
 
     @property
-    def rejected_total(self):
+    def rejected_total(self) -> int:
         """All rejected samples since start."""
         return sum(self.rejected.values())
 
-    def accept(self, now, compute_seconds):
+    def accept(self, now: float, compute_seconds: float) -> None:
         """Record an accepted sample received at ``now`` that took ``compute_seconds``."""
         self.accepted += 1
         self.last_sample = now
@@ -82,28 +84,28 @@ class SampleStats:
         if compute_seconds > self._compute_max:
             self._compute_max = compute_seconds
 
-    def reject(self, reason):
+    def reject(self, reason: str) -> None:
         """Record a rejected sample."""
         self.rejected[reason] += 1
 
-    def caveat(self, kind):
+    def caveat(self, kind: str) -> None:
         """Record an accepted sample served with a caveat of ``kind`` (see :data:`CAVEATS`)."""
         self.caveats[kind] += 1
         self._window_caveats[kind] += 1
 
-    def window_caveats(self):
+    def window_caveats(self) -> dict[str, int]:
         """Return {kind: count} of the caveats of the current window."""
         return dict(self._window_caveats)
 
-    def skip(self, topic):
+    def skip(self, topic: str) -> None:
         """Record an optional output that could not be built for an accepted sample."""
         self.skipped[topic] = self.skipped.get(topic, 0) + 1
 
-    def report(self, now):
+    def report(self, now: float) -> dict[str, Optional[float]]:
         """Return the window's figures (rate [Hz], compute mean/max [µs]) and start a new one."""
         span = max(now - self._window_start, 1e-9)
         count = self._window_count
-        figures = {
+        figures: dict[str, Optional[float]] = {
             'input_rate_hz': count / span,
             'compute_mean_us': 1e6 * self._compute_sum / count if count else 0.0,
             'compute_max_us': 1e6 * self._compute_max,

@@ -23,10 +23,24 @@ later does not bring it back. A reference acceleration older than ``reference_ti
 not applied (the hot path then takes qdd = 0 and says so).
 """
 
+from typing import Optional
+from typing import TYPE_CHECKING
+from typing import Union
+
 import numpy as np
+from numpy.typing import NDArray
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.errors import SampleError
+
+if TYPE_CHECKING:
+    from geometry_msgs.msg import WrenchStamped
+    from trajectory_msgs.msg import JointTrajectory
+
+    from manip_dynamics.node.served_model import ServedModel
+
+#: A latched wrench: (h_e [N, N·m] in its frame's axes, that frame's Pinocchio id).
+Wrench = tuple[NDArray[np.float64], int]
 
 
 class Rejection(DynamicsError):
@@ -37,7 +51,7 @@ class Rejection(DynamicsError):
         text: What is wrong.
     """
 
-    def __init__(self, key, text):
+    def __init__(self, key: str, text: str) -> None:
         self.key = key
         super().__init__(text)
 
@@ -52,13 +66,13 @@ class WrenchLatch:
 
     topic = 'external_wrench'
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.rejected = 0
-        self.received_at = None
-        self._wrench = None
-        self._served = None
+        self.received_at: Optional[float] = None
+        self._wrench: Optional[Wrench] = None
+        self._served: Optional['ServedModel'] = None
 
-    def receive(self, msg, served, now):
+    def receive(self, msg: 'WrenchStamped', served: 'ServedModel', now: float) -> None:
         """Latch a WrenchStamped for ``served``; raise :class:`Rejection` if invalid."""
         frame = msg.header.frame_id
         fid = served.frame_ids.get(frame)
@@ -82,7 +96,8 @@ class WrenchLatch:
         self._served = served
         self.received_at = now
 
-    def current(self, served, now, timeout):
+    def current(self, served: 'ServedModel', now: float,
+                timeout: float) -> Union[Wrench, tuple[None, None]]:
         """Return (h_e, frame id) to apply to a sample of ``served`` now, or (None, None).
 
         Args:
@@ -90,16 +105,17 @@ class WrenchLatch:
             now: Monotonic time [s].
             timeout: ``wrench_timeout`` [s]; 0 means a wrench never expires.
         """
-        if self._wrench is None or self._served is not served:
+        if self._wrench is None or self._served is not served or self.received_at is None:
             return None, None
         if timeout == 0.0 or now - self.received_at <= timeout:
             return self._wrench
         self._wrench = None  # expired: a fact about this message, whatever the timeout later
         return None, None
 
-    def expire(self, now, timeout):
+    def expire(self, now: float, timeout: float) -> None:
         """Drop the latched wrench if it is older than ``timeout`` (0: never) now."""
-        if self._wrench is not None and timeout != 0.0 and now - self.received_at > timeout:
+        if self._wrench is not None and self.received_at is not None and timeout != 0.0 and \
+                now - self.received_at > timeout:
             self._wrench = None
 
 
@@ -113,13 +129,13 @@ class ReferenceLatch:
 
     topic = 'reference_acceleration'
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.rejected = 0
-        self.received_at = None
-        self._qdd = None
-        self._served = None
+        self.received_at: Optional[float] = None
+        self._qdd: Optional[NDArray[np.float64]] = None
+        self._served: Optional['ServedModel'] = None
 
-    def receive(self, msg, served, now):
+    def receive(self, msg: 'JointTrajectory', served: 'ServedModel', now: float) -> None:
         """Latch a JointTrajectory's first point's accelerations; raise Rejection if invalid."""
         try:
             if not msg.points:
@@ -139,7 +155,8 @@ class ReferenceLatch:
         self._served = served
         self.received_at = now
 
-    def current(self, served, now, timeout):
+    def current(self, served: 'ServedModel', now: float,
+                timeout: float) -> Optional[NDArray[np.float64]]:
         """Return the latched qdd for a sample of ``served`` now, or None if there is none.
 
         Args:
@@ -147,12 +164,12 @@ class ReferenceLatch:
             now: Monotonic time [s].
             timeout: ``reference_timeout`` [s]; 0 means a reference never expires.
         """
-        if self._qdd is None or self._served is not served:
+        if self._qdd is None or self._served is not served or self.received_at is None:
             return None
         if timeout == 0.0 or now - self.received_at <= timeout:
             return self._qdd
         return None
 
-    def age(self, now):
+    def age(self, now: float) -> Optional[float]:
         """Return how long ago the latched reference arrived [s], or None if never."""
         return None if self.received_at is None else now - self.received_at

@@ -33,6 +33,7 @@ from functools import partial
 from typing import Any
 from typing import Callable
 from typing import Optional
+from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import InertiaStamped
@@ -53,6 +54,9 @@ from trajectory_msgs.msg import JointTrajectory
 from manip_dynamics.node import messages
 from manip_dynamics.node.external_estimate import ESTIMATE_TERMS
 from manip_dynamics.node.torque_limits import capacity_output
+
+if TYPE_CHECKING:
+    from manip_dynamics.node.served_model import ServedModel
 
 #: QoS of joint_states: reliable (what joint_state_broadcaster and drivers publish),
 #: keep-last 5, so a burst is dropped from the old end and the node serves the latest.
@@ -88,8 +92,8 @@ class Output:
         enabled_by: A read-only bool parameter that switches the output off, or None.
     """
 
-    needs: frozenset
-    build: Callable
+    needs: frozenset[str]
+    build: Callable[['ServedModel'], messages.Built]
     needs_efforts: bool = False
     needs_estimate: bool = False
     enabled_by: Optional[str] = None
@@ -117,11 +121,11 @@ class Endpoint:
 
     name: str
     kind: str
-    type: Any
+    type: type
     summary: str
     qos: Optional[QoSProfile] = None
     handler: str = ''
-    details: tuple = ()
+    details: tuple[tuple[str, str], ...] = ()
     output: Optional[Output] = None
     lazy: bool = False
 
@@ -136,7 +140,7 @@ class Endpoint:
         return self.type in (JointState, JointTrajectory)
 
 
-def _terms(*names: str) -> frozenset:
+def _terms(*names: str) -> frozenset[str]:
     return frozenset(names)
 
 
@@ -362,7 +366,7 @@ OUTPUTS = tuple(e for e in INTERFACE if e.output is not None)
 BY_NAME = {e.name: e for e in INTERFACE}
 
 
-def resolve(node: Node, path: str) -> Callable:
+def resolve(node: Node, path: str) -> Callable[..., Any]:
     """Return the callback an endpoint's ``handler`` names on ``node``."""
     target: Any = node
     for part in path.split('.'):
@@ -370,7 +374,24 @@ def resolve(node: Node, path: str) -> Callable:
     return target
 
 
-def create(node: Node, endpoint: Endpoint, callback: Optional[Callable] = None) -> Any:
+def output_of(endpoint: Endpoint) -> Output:
+    """Return the per-sample output spec of a row of :data:`OUTPUTS`.
+
+    Raises:
+        ValueError: the endpoint is no per-sample output.
+    """
+    if endpoint.output is None:
+        raise ValueError(f'{endpoint.name}: not a per-sample output')
+    return endpoint.output
+
+
+def _topic_qos(endpoint: Endpoint) -> QoSProfile:
+    if endpoint.qos is None:
+        raise ValueError(f'{endpoint.name}: a topic needs a QoS profile')
+    return endpoint.qos
+
+
+def create(node: Node, endpoint: Endpoint, callback: Optional[Callable[..., Any]] = None) -> Any:
     """Create ``endpoint`` on ``node``: a publisher, or a subscription/service with ``callback``.
 
     Args:
@@ -380,10 +401,11 @@ def create(node: Node, endpoint: Endpoint, callback: Optional[Callable] = None) 
             on the node).
     """
     if endpoint.kind == 'out':
-        return node.create_publisher(endpoint.type, endpoint.name, endpoint.qos)
+        return node.create_publisher(endpoint.type, endpoint.name, _topic_qos(endpoint))
     callback = callback or resolve(node, endpoint.handler)
     if endpoint.kind == 'in':
-        return node.create_subscription(endpoint.type, endpoint.name, callback, endpoint.qos)
+        return node.create_subscription(endpoint.type, endpoint.name, callback,
+                                        _topic_qos(endpoint))
     if endpoint.kind == 'service':
         return node.create_service(endpoint.type, endpoint.name, callback)
     raise ValueError(f'{endpoint.name}: unknown kind {endpoint.kind!r}')

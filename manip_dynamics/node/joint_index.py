@@ -26,7 +26,11 @@ apart from one that lacks some: the first is foreign and ignored, the second is
 an error.
 """
 
+from typing import Optional
+from typing import Sequence
+
 import numpy as np
+from numpy.typing import NDArray
 
 from manip_dynamics.core.errors import ForeignSampleError
 from manip_dynamics.core.errors import MissingJointError
@@ -48,16 +52,17 @@ class NameIndex:
     #: Name lists without any wanted joint remembered, so they are ignored cheaply.
     FOREIGN_KEPT = 4
 
-    def __init__(self, joints, what='message', strict=False):
+    def __init__(self, joints: Sequence[str], what: str = 'message',
+                 strict: bool = False) -> None:
         self.joints = tuple(joints)
         self.what = what
         self.strict = strict
         self._wanted = frozenset(self.joints)
-        self._last_names = None
-        self._last_index = None
-        self._foreign = []
+        self._last_names: Optional[list[str]] = None
+        self._last_index: Optional[NDArray[np.intp]] = None
+        self._foreign: list[list[str]] = []
 
-    def lookup(self, names):
+    def lookup(self, names: Sequence[str]) -> NDArray[np.intp]:
         """Return index array idx such that values[idx] are the joints' values.
 
         Raises:
@@ -66,12 +71,12 @@ class NameIndex:
             MissingJointError: it has some but not all, names one twice, or (strict)
                 names a joint that is not wanted.
         """
-        if names == self._last_names:
+        if self._last_index is not None and names == self._last_names:
             return self._last_index
         if names in self._foreign:
             raise ForeignSampleError(self.what)
-        position = {}
-        duplicate = []
+        position: dict[str, int] = {}
+        duplicate: list[str] = []
         for i, name in enumerate(names):
             if name in position and name in self._wanted:
                 duplicate.append(name)

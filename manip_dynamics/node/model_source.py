@@ -20,15 +20,18 @@ with the model parameters (:func:`model_options`). The node, the demo and the of
 tools (through :mod:`manip_dynamics.node.config`) share it, so they serve one model.
 """
 
-from typing import Any
 from typing import Callable
 from typing import Mapping
 from typing import Optional
+
+import numpy as np
 
 from manip_dynamics.core.errors import ConfigurationError
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.model import DynamicsModel
+from manip_dynamics.core.model import ModelOptions
+from manip_dynamics.node.schema import Value
 
 #: The parameters that choose the model source, in priority order.
 SOURCE_PARAMETERS = ('robot_description', 'urdf_path', 'use_robot_description_topic',
@@ -39,7 +42,8 @@ MODEL_PARAMETERS = {'joints': 'joints', 'locked_joint_positions': 'locked_joint_
 LOCKED_PREFIX = MODEL_PARAMETERS['locked_joint_positions']
 
 
-def model_options(value: Callable[[str], Any], locked: Mapping[str, float]) -> dict:
+def model_options(value: Callable[[str], Value],
+                  locked: Mapping[str, float]) -> ModelOptions:
     """Return the DynamicsModel keyword arguments from the model parameters' values.
 
     Args:
@@ -53,7 +57,8 @@ def model_options(value: Callable[[str], Any], locked: Mapping[str, float]) -> d
             'armature': value('armature') or None}
 
 
-def load_description(urdf: str, options: dict) -> tuple:
+def load_description(urdf: str,
+                     options: ModelOptions) -> tuple[DynamicsModel, list[str]]:
     """Load a robot_description received on the topic, with the model parameters.
 
     A start-up ``armature`` sized for another robot does not refuse the new one: the
@@ -68,14 +73,19 @@ def load_description(urdf: str, options: dict) -> tuple:
     try:
         return DynamicsModel.from_urdf(urdf, **options), []
     except DimensionError as err:
-        if options.get('armature') is None or not str(err).startswith('armature'):
+        armature = options.get('armature')
+        if armature is None or not str(err).startswith('armature'):
             raise
-        model = DynamicsModel.from_urdf(urdf, **dict(options, armature=None))
-        return model, [f'armature (start-up value {list(options["armature"])} has '
-                       f'{len(options["armature"])} entries for {model.n} joints) is zeros']
+        without = options.copy()
+        without['armature'] = None
+        model = DynamicsModel.from_urdf(urdf, **without)
+        given = np.asarray(armature).tolist()
+        return model, [f'armature (start-up value {given} has {len(given)} entries for '
+                       f'{model.n} joints) is zeros']
 
 
-def load(parameter: str, factory: Callable, source: str, options: dict) -> DynamicsModel:
+def load(parameter: str, factory: Callable[..., DynamicsModel], source: str,
+         options: ModelOptions) -> DynamicsModel:
     """Build a model; an error names ``parameter`` unless it names a model parameter."""
     try:
         return factory(source, **options)
@@ -86,7 +96,8 @@ def load(parameter: str, factory: Callable, source: str, options: dict) -> Dynam
         raise ConfigurationError(text) from err
 
 
-def load_from_parameters(values: Mapping[str, Any], options: dict) -> Optional[DynamicsModel]:
+def load_from_parameters(values: Mapping[str, Value],
+                         options: ModelOptions) -> Optional[DynamicsModel]:
     """Load the model the source parameters name, or return None to wait for the topic.
 
     Args:

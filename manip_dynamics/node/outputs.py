@@ -25,14 +25,35 @@ choice for one sample (its TermPlan, the entries to fill and publish).
 """
 
 import math
+from typing import Any
+from typing import Callable
+from typing import Mapping
+from typing import Optional
+from typing import Protocol
+from typing import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
+from rclpy.publisher import Publisher
 
 from manip_dynamics.core.terms import DynamicsTerms
 from manip_dynamics.core.terms import TermPlan
+from manip_dynamics.core.wrench_estimate import WrenchEstimate
 from manip_dynamics.node.external_estimate import DETECTION_TERMS
+from manip_dynamics.node.interface import Endpoint
+from manip_dynamics.node.interface import Output
+from manip_dynamics.node.interface import output_of
 from manip_dynamics.node.interface import OUTPUTS
 from manip_dynamics.node.interface import TORQUES
+from manip_dynamics.node.messages import Built
+from manip_dynamics.node.messages import Fill
+from manip_dynamics.node.schema import Snapshot
+
+if TYPE_CHECKING:
+    from manip_dynamics.node.external_estimate import ExternalTorques
+    from manip_dynamics.node.served_model import ServedModel
+
 #: Subscriber counts are re-read this often while joint_states stream [s] ...
 REFRESH_S = 0.25
 #: ... and on the first sample after a pause longer than this [s].
@@ -55,16 +76,17 @@ class Sample:
     __slots__ = ('header', 'tau_meas', 'tau_ext', 'in_contact', 'estimate', '_terms',
                  '_wrench')
 
-    def __init__(self):
-        self.header = None
-        self.tau_meas = None
-        self.tau_ext = None
+    def __init__(self) -> None:
+        self.header: Any = None
+        self.tau_meas: Optional[NDArray[np.float64]] = None
+        self.tau_ext: Optional[NDArray[np.float64]] = None
         self.in_contact = False
-        self.estimate = None
-        self._terms = None
-        self._wrench = None
+        self.estimate: Optional['ExternalTorques'] = None
+        self._terms: Optional[DynamicsTerms] = None
+        self._wrench: Optional[WrenchEstimate] = None
 
-    def start(self, header, tau_meas, terms, estimate):
+    def start(self, header: Any, tau_meas: Optional[NDArray[np.float64]], terms: DynamicsTerms,
+              estimate: 'ExternalTorques') -> None:
         """Begin a new sample."""
         self.header = header
         self.tau_meas = tau_meas
@@ -75,24 +97,47 @@ class Sample:
         self._wrench = None
 
     @property
-    def wrench(self):
+    def wrench(self) -> Optional[WrenchEstimate]:
         """The WrenchEstimate of this sample's tau_ext, computed once when first read.
 
         None when the sample has no tau_ext.
         """
         if self._wrench is None and self.tau_ext is not None:
+            # start() set both before a tau_ext could be
+            assert self.estimate is not None and self._terms is not None
             self._wrench = self.estimate.wrench(self._terms, self.tau_ext)
         return self._wrench
 
 
-def allocate(served):
+class Feed(Protocol):
+    """A per-sample consumer of a served model that is not a topic (the payload feed).
+
+    Attributes:
+        needs: Terms a fed sample needs (added to the TermPlan).
+        needs_efforts: Fed only with samples whose efforts cover every joint.
+    """
+
+    needs: frozenset[str]
+    needs_efforts: bool
+
+    def add(self, terms: DynamicsTerms, sample: Sample,
+            qd: Optional[NDArray[np.float64]]) -> None:
+        """Take one accepted sample with efforts (its terms, outputs' Sample and qd)."""
+
+
+#: An entry of :attr:`Active.entries`: (topic, publish, message, fill, stamped,
+#: needs_efforts).
+Entry = tuple[str, Callable[[Any], None], Any, Optional[Fill], bool, bool]
+
+
+def allocate(served: 'ServedModel') -> dict[str, Built]:
     """Allocate every output's message for one served model.
 
     Sets ``served.terms`` (a DynamicsTerms whose arrays are the messages' buffers) and
     returns {topic: (message, fill)}.
     """
     served.terms = DynamicsTerms.empty(served.model.n)
-    return {endpoint.name: endpoint.output.build(served) for endpoint in OUTPUTS}
+    return {endpoint.name: output_of(endpoint).build(served) for endpoint in OUTPUTS}
 
 
 class Active:
@@ -117,10 +162,11 @@ class Active:
     __slots__ = ('plan', 'detection_plan', 'entries', 'feeds', 'wants_efforts',
                  'wants_estimate', 'finite', 'energy', 'served', 'topics')
 
-    def __init__(self, served, outputs, publishers):
-        needs = set()
+    def __init__(self, served: 'ServedModel', outputs: Sequence[Endpoint],
+                 publishers: Mapping[str, Publisher]) -> None:
+        needs: set[str] = set()
         for endpoint in outputs:
-            needs |= endpoint.output.needs
+            needs |= output_of(endpoint).needs
         self.feeds = tuple(served.feeds)
         for feed in self.feeds:
             needs |= feed.needs
@@ -128,19 +174,26 @@ class Active:
         self.detection_plan = TermPlan(needs | DETECTION_TERMS)
         self.served = served
         self.topics = tuple(e.name for e in outputs)
-        self.entries = tuple((e.name, publishers[e.name].publish) + served.messages[e.name]
-                             + (e.stamped, e.output.needs_efforts) for e in outputs)
-        self.wants_efforts = any(e.output.needs_efforts for e in outputs) or \
+        self.entries: tuple[Entry, ...] = tuple(
+            (e.name, publishers[e.name].publish) + served.messages[e.name]
+            + (e.stamped, output_of(e).needs_efforts) for e in outputs)
+        self.wants_efforts = any(output_of(e).needs_efforts for e in outputs) or \
             any(feed.needs_efforts for feed in self.feeds)
-        self.wants_estimate = any(e.output.needs_estimate for e in outputs)
+        self.wants_estimate = any(output_of(e).needs_estimate for e in outputs)
         terms, n = served.terms, served.model.n
-        finite = [(terms.tau, np.ones(n))]
+        finite: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = [
+            (terms.tau, np.ones(n))]
         if self.plan.B:
             finite.append((terms.B.reshape(-1), np.ones(n * n)))
         if self.plan.C:
             finite.append((terms.C.reshape(-1), np.ones(n * n)))
         self.finite = tuple(finite)
         self.energy = self.plan.kinetic or self.plan.potential
+
+
+def _enabled(output: Output, params: Snapshot) -> bool:
+    """Say whether the output's ``enabled_by`` parameter (if any) is true."""
+    return output.enabled_by is None or bool(getattr(params, output.enabled_by))
 
 
 class OutputSet:
@@ -154,19 +207,18 @@ class OutputSet:
         publishers: {name: publisher} of the per-sample outputs.
     """
 
-    def __init__(self, publishers, params):
+    def __init__(self, publishers: Mapping[str, Publisher], params: Snapshot) -> None:
         self.publishers = {e.name: publishers[e.name] for e in OUTPUTS}
-        self._enabled = tuple(e for e in OUTPUTS if e.output.enabled_by is None
-                              or getattr(params, e.output.enabled_by))
-        self._active = None
+        self._enabled = tuple(e for e in OUTPUTS if _enabled(output_of(e), params))
+        self._active: Optional[Active] = None
         self._refresh_after = -math.inf
         self._previous = -math.inf
 
-    def refresh(self):
+    def refresh(self) -> None:
         """Re-read the subscriber counts at the next sample."""
         self._refresh_after = -math.inf
 
-    def active(self, served, now):
+    def active(self, served: 'ServedModel', now: float) -> Active:
         """Return the :class:`Active` outputs for a sample of ``served`` arriving at ``now``.
 
         Subscriber counts are re-read every REFRESH_S, after a pause of IDLE_S in the

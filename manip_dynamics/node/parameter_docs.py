@@ -29,6 +29,9 @@ the schema; tests check both are current.
 import argparse
 import re
 import sys
+from typing import Any
+from typing import Optional
+from typing import Sequence
 
 import yaml
 
@@ -36,14 +39,16 @@ from manip_dynamics.core.errors import ConfigurationError
 from manip_dynamics.node import validators as custom
 from manip_dynamics.node.schema import CUSTOM_PREFIX
 from manip_dynamics.node.schema import NODE_KEY
+from manip_dynamics.node.schema import ParameterSpec
 from manip_dynamics.node.schema import Schema
+from manip_dynamics.node.schema import Value
 
 README_BEGIN = '<!-- parameter table: generated from manip_dynamics/node/' \
     'dynamics_node_parameters.yaml by `make docs`; do not edit by hand -->'
 README_END = '<!-- end of the generated parameter table -->'
 
 
-def _type_cell(spec):
+def _type_cell(spec: ParameterSpec) -> str:
     base = spec.type.replace('_array', '')
     if not spec.is_array:
         return base
@@ -55,7 +60,7 @@ def _type_cell(spec):
     return f'{base}[]'
 
 
-def _value_text(value):
+def _value_text(value: Value) -> str:
     if isinstance(value, bool):
         return 'true' if value else 'false'
     if isinstance(value, str):
@@ -65,7 +70,7 @@ def _value_text(value):
     return repr(value)
 
 
-def _default_cell(spec):
+def _default_cell(spec: ParameterSpec) -> str:
     if spec.default is None:
         return custom.describe_default(spec) or '—'
     if spec.default in ('', ()) and custom.describe_default(spec):
@@ -73,9 +78,9 @@ def _default_cell(spec):
     return f'`{_value_text(spec.default)}`'
 
 
-def allowed_text(spec):
+def allowed_text(spec: ParameterSpec) -> str:
     """Return what values a parameter allows, in words (the README's "allowed" column)."""
-    parts = []
+    parts: list[str] = []
     for key, args in spec.validation:
         if key.startswith(CUSTOM_PREFIX):
             parts.append(custom.VALIDATORS[key[len(CUSTOM_PREFIX):]].doc)
@@ -98,9 +103,9 @@ def allowed_text(spec):
     return '; '.join(p for p in parts if p) or 'any'
 
 
-def readme_rows(schema):
+def readme_rows(schema: Schema) -> list[str]:
     """Return the README parameter table rows (without the header), one per parameter."""
-    rows = []
+    rows: list[str] = []
     for spec in schema.specs:
         rows.append('| ' + ' | '.join([
             f'`{spec.name}`', _type_cell(spec), _default_cell(spec), spec.unit or '—',
@@ -109,14 +114,14 @@ def readme_rows(schema):
     return rows
 
 
-def readme_table(schema):
+def readme_table(schema: Schema) -> str:
     """Return the whole generated README parameter table, markers included."""
     return '\n'.join([README_BEGIN,
                       '| parameter | type | default | unit | allowed | access | description |',
                       '|---|---|---|---|---|---|---|'] + readme_rows(schema) + [README_END])
 
 
-def rewrite_readme(path, schema):
+def rewrite_readme(path: str, schema: Schema) -> bool:
     """Replace the generated table of the README at ``path``; return True if it changed."""
     with open(path, encoding='utf-8') as stream:
         text = stream.read()
@@ -140,14 +145,16 @@ REFERENCE_HEADER = """\
 """
 
 
-def _yaml_value(value):
+def _yaml_value(value: Value) -> str:
     text = yaml.safe_dump(list(value) if isinstance(value, tuple) else value,
                           default_flow_style=True, allow_unicode=True, width=10 ** 6)
     return text.strip().removesuffix('...').strip()
 
 
-def _comment(text, indent, width=92):
-    words, lines, line = text.split(), [], ''
+def _comment(text: str, indent: str, width: int = 92) -> list[str]:
+    words = text.split()
+    lines: list[str] = []
+    line = ''
     for word in words:
         if line and len(indent) + 2 + len(line) + 1 + len(word) > width:
             lines.append(line)
@@ -158,7 +165,7 @@ def _comment(text, indent, width=92):
     return [f'{indent}# {line}' for line in lines]
 
 
-def reference_config(schema):
+def reference_config(schema: Schema) -> str:
     """Return config/reference.yaml: every parameter at its default, fully commented."""
     indent = '    '
     lines = REFERENCE_HEADER.splitlines() + ['/**/dynamics_node:', '  ros__parameters:']
@@ -180,7 +187,7 @@ def reference_config(schema):
     return '\n'.join(lines) + '\n'
 
 
-def rewrite_file(path, text):
+def rewrite_file(path: str, text: str) -> bool:
     """Write ``text`` to ``path`` unless it holds it already; return True if it changed."""
     try:
         with open(path, encoding='utf-8') as stream:
@@ -193,14 +200,14 @@ def rewrite_file(path, text):
     return True
 
 
-def generate_parameter_library(schema):
+def generate_parameter_library(schema: Schema) -> dict[str, Any]:
     """Return the schema in generate_parameter_library's own syntax (a dict for YAML).
 
     The unit is folded into the description (``[unit]``), ``manip_dynamics::`` custom
     validators keep their names (the library calls them from a validation module), and
     wildcard ``<joint>`` parameters, which the library cannot express, are left out.
     """
-    root = {}
+    root: dict[str, Any] = {}
     for spec in schema.specs:
         if spec.is_pattern:
             continue
@@ -208,9 +215,10 @@ def generate_parameter_library(schema):
         parts = spec.name.split('.')
         for part in parts[:-1]:
             node = node.setdefault(part, {})
-        entry = {'type': spec.type,
-                 'description': spec.description + (f' [{spec.unit}]' if spec.unit else ''),
-                 'read_only': spec.read_only}
+        entry: dict[str, Any] = {
+            'type': spec.type,
+            'description': spec.description + (f' [{spec.unit}]' if spec.unit else ''),
+            'read_only': spec.read_only}
         if spec.default is not None:
             entry['default_value'] = list(spec.default) if spec.is_array else spec.default
         if spec.validation:
@@ -219,7 +227,7 @@ def generate_parameter_library(schema):
     return {NODE_KEY: root}
 
 
-def main(argv=None):
+def main(argv: Optional[Sequence[str]] = None) -> int:
     """Rewrite the README table or print the generate_parameter_library YAML."""
     parser = argparse.ArgumentParser(prog='python -m manip_dynamics.node.parameter_docs',
                                      description=__doc__.split('\n')[0])

@@ -23,18 +23,27 @@ a request, post-set builds the new frozen, typed snapshot and hands it to the no
 What rclpy offers no public API for is in :mod:`manip_dynamics.node.rclpy_adapter`.
 """
 
+from typing import Callable
+from typing import Iterable
+from typing import Optional
+
 from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from manip_dynamics.core.errors import ConfigurationError
+from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.node import validators
 from manip_dynamics.node.parameter_docs import allowed_text
 from manip_dynamics.node.rclpy_adapter import parameter_overrides
 from manip_dynamics.node.rclpy_adapter import same_value
 from manip_dynamics.node.rclpy_adapter import set_read_only
+from manip_dynamics.node.schema import ParameterSpec
 from manip_dynamics.node.schema import Schema
+from manip_dynamics.node.schema import Snapshot
+from manip_dynamics.node.schema import Value
 
 #: rclpy's parameter type of each schema type.
 PARAMETER_TYPES = {
@@ -44,7 +53,7 @@ PARAMETER_TYPES = {
     'bool_array': Parameter.Type.BOOL_ARRAY, 'int_array': Parameter.Type.INTEGER_ARRAY}
 
 
-def coerced(spec, param):
+def coerced(spec: Optional[ParameterSpec], param: Parameter) -> Parameter:
     """Return ``param`` with a YAML integer (array) turned into the double (array) it means."""
     if spec is None or not spec.is_double:
         return param
@@ -56,7 +65,7 @@ def coerced(spec, param):
     return param
 
 
-def descriptor(spec):
+def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     """Return the ParameterDescriptor of a schema spec."""
     unit = f' [{spec.unit}]' if spec.unit else ''
     result = ParameterDescriptor(description=spec.description + unit,
@@ -79,16 +88,17 @@ class ParameterManager:
         schema: The :class:`~manip_dynamics.node.schema.Schema` (default: the package's).
     """
 
-    def __init__(self, node, on_change, schema=None):
+    def __init__(self, node: Node, on_change: Callable[[Snapshot, list[str]], None],
+                 schema: Optional[Schema] = None) -> None:
         self.schema = schema or Schema()
         self._node = node
         self._on_change = on_change
-        self._values = {}
-        self._joints = None
-        self._model = None
+        self._values: dict[str, Value] = {}
+        self._joints: Optional[tuple[str, ...]] = None
+        self._model: Optional[DynamicsModel] = None
         self._declaring = True
         self._adopting = False
-        self.snapshot = None
+        self.snapshot: Snapshot = None
         overrides = parameter_overrides(node)  # rclpy's start-up values, before declaration
         for name, param in list(overrides.items()):
             spec = self.schema.spec(name)
@@ -105,7 +115,7 @@ class ParameterManager:
 
     # -- start-up -------------------------------------------------------------------------
 
-    def override(self, name):
+    def override(self, name: str) -> Value:
         """Return the start-up value of a parameter (params file or -p), or None.
 
         Raises:
@@ -114,7 +124,7 @@ class ParameterManager:
         param = parameter_overrides(self._node).get(name)
         if param is None:
             return None
-        spec = self.schema.spec(name)
+        spec = self.schema.require(name)
         expected = PARAMETER_TYPES[spec.type]
         if param.type_ != expected:
             raise ConfigurationError(
@@ -122,12 +132,12 @@ class ParameterManager:
                 f'({param.value!r})')
         return param.value
 
-    def overrides_matching(self, prefix):
+    def overrides_matching(self, prefix: str) -> dict[str, Value]:
         """Return {name: value} of the start-up values whose name starts with ``prefix``."""
         return {name: self.override(name) for name in parameter_overrides(self._node)
                 if name.startswith(prefix)}
 
-    def check_start_up(self, model):
+    def check_start_up(self, model: Optional[DynamicsModel]) -> None:
         """Validate every start-up value of the schema's parameters together.
 
         Args:
@@ -138,7 +148,7 @@ class ParameterManager:
         """
         self._joints = tuple(model.joint_names) if model is not None else None
         self._model = model
-        given = {}
+        given: dict[str, Value] = {}
         for name in parameter_overrides(self._node):
             if self.schema.spec(name) is not None:
                 given[name] = self.override(name)
@@ -149,14 +159,14 @@ class ParameterManager:
         for name, value in given.items():
             self.schema.check(name, value, context)
 
-    def declare(self, names, model):
+    def declare(self, names: Iterable[str], model: Optional[DynamicsModel]) -> None:
         """Declare parameters (schema names; a pattern declares its start-up names).
 
         Model-derived defaults (an empty default the schema resolves from the model)
         take the model's value; without a model they are declared without a value.
         """
         for name in names:
-            spec = self.schema.spec(name)
+            spec = self.schema.require(name)
             if spec.is_pattern:
                 for given in self.overrides_matching(spec.prefix):
                     self._declare(given, PARAMETER_TYPES[spec.type], spec)
@@ -168,13 +178,13 @@ class ParameterManager:
                 default = list(default)
             self._declare(name, default, spec)
 
-    def finish(self):
+    def finish(self) -> Snapshot:
         """End the start-up: build the first snapshot; runtime requests are validated."""
         self._declaring = False
         self.snapshot = self.schema.snapshot(self._values)
         return self.snapshot
 
-    def adopt(self, model, values):
+    def adopt(self, model: DynamicsModel, values: dict[str, Value]) -> list[str]:
         """Make a model loaded from the robot_description topic current for the parameters.
 
         The read-only model parameters take the values the model uses (in topic mode they
@@ -197,7 +207,7 @@ class ParameterManager:
         self._model = model
         n = model.n
         updates = dict(values)
-        reset = []
+        reset: list[str] = []
         for spec in self.schema.specs:
             if spec.read_only or 'per_joint' not in validators.custom_names(spec):
                 continue
@@ -206,7 +216,7 @@ class ParameterManager:
                 updates[spec.name] = [0.0] * n
                 if current is not None and any(current):
                     reset.append(spec.name)
-        params = [Parameter(name, PARAMETER_TYPES[self.schema.spec(name).type], value)
+        params = [Parameter(name, PARAMETER_TYPES[self.schema.require(name).type], value)
                   for name, value in updates.items()
                   if not same_value(value, self._values.get(name))]
         if params:
@@ -220,7 +230,7 @@ class ParameterManager:
         self.snapshot = self.schema.snapshot(self._values)
         return reset
 
-    def is_model_value(self, name, value):
+    def is_model_value(self, name: str, value: Value) -> bool:
         """Say whether an undeclared locked joint position is what the model already has.
 
         ``ros2 param load`` of a config into a node started without it sends such values.
@@ -232,20 +242,20 @@ class ParameterManager:
         locked = model.locked_joint_positions.get(name[len(spec.prefix):])
         return locked is not None and isinstance(value, float) and locked == value
 
-    def _default(self, spec, model):
+    def _default(self, spec: ParameterSpec, model: Optional[DynamicsModel]) -> Value:
         if model is not None:
             return validators.resolve_default(spec, model)
         if validators.is_model_derived(spec):
             return None  # the model decides; no value until it is loaded
         return spec.default
 
-    def _declare(self, name, default, spec):
+    def _declare(self, name: str, default: Value, spec: ParameterSpec) -> None:
         value = self._node.declare_parameter(name, default, descriptor(spec)).value
         self._values[name] = value
 
     # -- runtime --------------------------------------------------------------------------
 
-    def _validate(self, parameters):
+    def _validate(self, parameters: list[Parameter]) -> SetParametersResult:
         result = SetParametersResult(successful=True)
         if self._declaring:
             return result  # start-up values were validated together by check_start_up
@@ -263,7 +273,7 @@ class ParameterManager:
             result.reason = str(err)
         return result
 
-    def _publish(self, parameters):
+    def _publish(self, parameters: list[Parameter]) -> None:
         changed = [p.name for p in parameters if self.schema.spec(p.name) is not None]
         for p in parameters:
             if p.name in changed:

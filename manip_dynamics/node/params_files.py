@@ -26,6 +26,11 @@ does not reach ``/left/dynamics_node``).
 
 import os
 import tempfile
+from typing import Any
+from typing import Iterable
+from typing import Mapping
+from typing import Optional
+from typing import Sequence
 
 import yaml
 
@@ -33,6 +38,11 @@ from manip_dynamics.core.errors import ConfigurationError
 
 PARAMS_FILE = '--params-file'
 PARAMETERS_KEY = 'ros__parameters'
+#: A YAML document or one of its nodes as yaml.safe_load gives it: a dict, list, str,
+#: number, bool or None.
+Yaml = Any
+#: One node section of a params file: (node key, its ros__parameters mapping).
+Section = tuple[str, dict[str, Yaml]]
 
 
 class ParamsFile:
@@ -45,14 +55,15 @@ class ParamsFile:
         sections: [(node key, ros__parameters)] in the file's order (see :func:`sections`).
     """
 
-    def __init__(self, path, keys, coerced, sections=()):
+    def __init__(self, path: str, keys: list[str], coerced: list[str],
+                 sections: Iterable[Section] = ()) -> None:
         self.path = path
         self.keys = keys
         self.coerced = coerced
         self.sections = list(sections)
 
 
-def _kind(value):
+def _kind(value: Yaml) -> str:
     """Return the parameter kind of one array entry: number, bool, string or other."""
     if isinstance(value, bool):
         return 'bool'
@@ -63,7 +74,7 @@ def _kind(value):
     return type(value).__name__
 
 
-def _doubles(tree, prefix, coerced):
+def _doubles(tree: Yaml, prefix: str, coerced: list[str]) -> Yaml:
     """Return ``tree`` with mixed integer/double arrays made all doubles.
 
     Raises:
@@ -87,7 +98,7 @@ def _doubles(tree, prefix, coerced):
     return tree
 
 
-def read(path):
+def read(path: str) -> tuple[ParamsFile, Optional[dict[str, Yaml]]]:
     """Read one params file.
 
     Returns:
@@ -110,7 +121,7 @@ def read(path):
     if not isinstance(document, dict):
         raise ConfigurationError(f'params file {path}: expected a mapping of node names '
                                  'to ros__parameters (e.g. /**/dynamics_node:)')
-    coerced = []
+    coerced: list[str] = []
     try:
         fixed = _doubles(document, '', coerced)
         found = sections(fixed)
@@ -120,7 +131,7 @@ def read(path):
         (fixed if coerced else None)
 
 
-def sections(document):
+def sections(document: Mapping[str, Yaml]) -> list[Section]:
     """Return the node sections of a params-file document: [(node key, ros__parameters)].
 
     A node key is the path of mappings down to ``ros__parameters`` joined by '/' (rcl
@@ -129,9 +140,9 @@ def sections(document):
     Raises:
         ConfigurationError: a section without a ``ros__parameters:`` mapping.
     """
-    found = []
+    found: list[Section] = []
 
-    def walk(tree, path):
+    def walk(tree: Mapping[str, Yaml], path: str) -> None:
         for key, value in tree.items():
             name = f'{path}/{key}' if path else str(key)
             if key == PARAMETERS_KEY:
@@ -154,9 +165,9 @@ def sections(document):
     return found
 
 
-def flatten(tree, prefix=''):
+def flatten(tree: Mapping[str, Yaml], prefix: str = '') -> dict[str, Yaml]:
     """Return ros__parameters as {dotted name: value}: nested and dotted keys alike."""
-    flat = {}
+    flat: dict[str, Yaml] = {}
     for key, value in tree.items():
         name = f'{prefix}{key}'
         if isinstance(value, dict):
@@ -166,7 +177,7 @@ def flatten(tree, prefix=''):
     return flat
 
 
-def node_values(files, fqn):
+def node_values(files: Iterable[ParamsFile], fqn: str) -> dict[str, Yaml]:
     """Return the parameters that apply to the node ``fqn``, merged as rcl merges them.
 
     Every section whose key matches ``fqn`` applies, in the order of the files and of
@@ -179,7 +190,7 @@ def node_values(files, fqn):
     Returns:
         {dotted parameter name: value}.
     """
-    values = {}
+    values: dict[str, Yaml] = {}
     for info in files:
         for key, parameters in info.sections:
             if key_matches(key, fqn):
@@ -187,7 +198,7 @@ def node_values(files, fqn):
     return values
 
 
-def _override(rule):
+def _override(rule: str) -> str:
     """Check one ``-p name:=value`` rule as rcl will parse it; return it for rcl.
 
     Raises:
@@ -208,13 +219,14 @@ def _override(rule):
         raise ConfigurationError(f'-p {name}: the value is not valid YAML for a parameter '
                                  f"(it reads as a mapping: ': ' in the text), as a -p value "
                                  f'must be.{hint}')
-    coerced = []
+    coerced: list[str] = []
     fixed = _doubles(value, name, coerced)
     return f'{name}:={yaml.safe_dump(fixed, default_flow_style=True).strip()}' \
         if coerced else rule
 
 
-def prepare(argv, directory=None):
+def prepare(argv: Sequence[str],
+            directory: Optional[str] = None) -> tuple[list[str], list[ParamsFile]]:
     """Read every --params-file and -p of ``argv``; return (argv for rcl, [ParamsFile]).
 
     A file whose arrays mix integers and doubles is replaced, in the returned argv, by
@@ -225,7 +237,7 @@ def prepare(argv, directory=None):
         ConfigurationError: a file or a -p value rcl would refuse with a traceback.
     """
     argv = list(argv)
-    files = []
+    files: list[ParamsFile] = []
     for i, arg in enumerate(argv[:-1]):
         if arg in ('-p', '--param'):
             argv[i + 1] = _override(argv[i + 1])
@@ -243,7 +255,7 @@ def prepare(argv, directory=None):
     return argv, files
 
 
-def key_matches(key, fqn):
+def key_matches(key: str, fqn: str) -> bool:
     """Say whether a params-file key applies to the node ``fqn`` (rcl's rules).
 
     A key is a fully qualified node name (a leading '/' is implied) whose tokens may be
@@ -252,7 +264,7 @@ def key_matches(key, fqn):
     pattern = [t for t in key.strip('/').split('/') if t]
     name = [t for t in fqn.strip('/').split('/') if t]
 
-    def match(p, n):
+    def match(p: list[str], n: list[str]) -> bool:
         if not p:
             return not n
         if p[0] == '**':
@@ -261,12 +273,12 @@ def key_matches(key, fqn):
     return match(pattern, name)
 
 
-def unmatched_files(files, fqn):
+def unmatched_files(files: Iterable[ParamsFile], fqn: str) -> list[ParamsFile]:
     """Return the files none of whose keys applies to the node ``fqn``."""
     return [f for f in files if not any(key_matches(k, fqn) for k in f.keys)]
 
 
-def namespace_of(argv):
+def namespace_of(argv: Sequence[str]) -> str:
     """Return the namespace a command line's ``-r __ns:=NS`` gives its node ('/' if none)."""
     argv = list(argv)
     namespace = '/'
@@ -276,7 +288,7 @@ def namespace_of(argv):
     return namespace
 
 
-def node_fqn(namespace, name):
+def node_fqn(namespace: str, name: str) -> str:
     """Return the fully qualified name of node ``name`` (relative or absolute) in ``namespace``."""
     if name.startswith('/'):
         return '/' + name.strip('/')

@@ -34,8 +34,6 @@ still checked) for someone trying another distribution.
 import importlib.metadata
 import os
 from typing import Any
-from typing import Dict
-from typing import List
 from typing import Optional
 import xml.etree.ElementTree as ElementTree
 
@@ -104,12 +102,12 @@ def check_rclpy() -> None:
                                  'which manip_dynamics needs for its parameter services')
 
 
-def parameter_overrides(node: Node) -> Dict[str, Parameter]:
+def parameter_overrides(node: Node) -> dict[str, Parameter]:
     """Return the node's start-up parameter values (a mutable dict rclpy declares from)."""
     return node._parameter_overrides
 
 
-def set_read_only(node: Node, params: List[Parameter]) -> SetParametersResult:
+def set_read_only(node: Node, params: list[Parameter]) -> SetParametersResult:
     """Set declared parameters, read-only ones included, all or nothing.
 
     The on-set callbacks run as for any change (so they can validate).
@@ -168,7 +166,7 @@ class AtomicParameterService(ParameterService):
         response = super()._list_parameters_callback(request, response)
         node = self._get_node()
         names = [name for name in response.result.names if has_value(node, name)]
-        prefixes: List[str] = []
+        prefixes: list[str] = []
         for name in names:
             prefix = name.rpartition('.')[0]
             if prefix and prefix not in prefixes:

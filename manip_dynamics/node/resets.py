@@ -34,11 +34,11 @@ class Resets:
     and success is False; the other callbacks still run.
     """
 
-    def __init__(self):
-        self._callbacks = []
+    def __init__(self) -> None:
+        self._callbacks: list[tuple[str, Callable[[], Optional[str]]]] = []
 
     @property
-    def names(self) -> tuple:
+    def names(self) -> tuple[str, ...]:
         """The registered names, in call order."""
         return tuple(name for name, _ in self._callbacks)
 
@@ -52,13 +52,14 @@ class Resets:
             raise ValueError(f'reset callback {name!r} is already registered')
         self._callbacks.append((name, callback))
 
-    def reset(self) -> tuple:
+    def reset(self) -> tuple[bool, str]:
         """Run every callback; return (success, message) for the Trigger response.
 
         success is True when at least one component reset and none failed; message is
         'name: phrase; name: phrase ...' (or why nothing was reset).
         """
-        done, failed = [], []
+        done: list[str] = []
+        failed: list[str] = []
         for name, callback in self._callbacks:
             try:
                 phrase = callback()

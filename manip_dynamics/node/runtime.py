@@ -23,13 +23,19 @@ drives rclpy's EventsExecutor, measured cheapest (BENCHMARKS.md).
 import os
 import signal
 import sys
+from typing import Callable
+from typing import Optional
+from typing import Sequence
+from typing import TypeVar
 
 import numpy as np
 import rclpy
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.exceptions import ParameterException
+from rclpy.executors import Executor
 from rclpy.executors import ExternalShutdownException
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
@@ -41,8 +47,13 @@ EXECUTOR_ENV = 'MANIP_DYNAMICS_EXECUTOR'
 #: What a bad configuration raises while the node is built.
 CONFIGURATION_ERRORS = (DynamicsError, ParameterException)
 
+#: The node type :func:`run_node` builds and runs.
+NodeT = TypeVar('NodeT', bound=Node)
+#: A tool's parsed options (whatever its ``parse_args`` returns).
+Options = TypeVar('Options')
 
-def describe(err):
+
+def describe(err: BaseException) -> str:
     """Return one readable line for a start-up error."""
     if isinstance(err, InvalidParameterValueException):
         # rclpy formats 'Invalid parameter value (v) for parameter. Reason: r': keep r,
@@ -52,7 +63,7 @@ def describe(err):
     return str(err)
 
 
-def describe_rcl(err):
+def describe_rcl(err: BaseException) -> str:
     """Return one line for an error rcl raised while parsing the command line."""
     text = str(err).replace('failed to initialize rcl: ', '')
     first = text.split('\n', 1)[0]
@@ -66,15 +77,15 @@ def describe_rcl(err):
     return first
 
 
-def spin(node, stopped=lambda: False):
+def spin(node: Node, stopped: Callable[[], bool] = lambda: False) -> None:
     """Spin ``node`` until ``stopped()`` or shutdown, with the executor measured fastest.
 
-    rclpy's EventsExecutor (C++, an event queue) costs less than half the CPU per message
-    of SingleThreadedExecutor, which rebuilds its wait set in Python at every wake-up, at
-    a cost that grows with the node's ~50 entities (publishers, their QoS event handlers,
-    services, timers; BENCHMARKS.md). In rclpy 7.1.6 its ``spin()`` busy-loops and runs
-    no callback, so it is driven by ``spin_once``. ``MANIP_DYNAMICS_EXECUTOR=single``
-    selects SingleThreadedExecutor, driven the same way.
+    rclpy's EventsExecutor (C++, an event queue) costs less CPU per message than
+    SingleThreadedExecutor, which rebuilds its wait set in Python at every wake-up, at a
+    cost that grows with the node's entities (publishers, their QoS event handlers,
+    services, timers; BENCHMARKS.md has the figures). In rclpy 7.1.6 its ``spin()``
+    busy-loops and runs no callback, so it is driven by ``spin_once``.
+    ``MANIP_DYNAMICS_EXECUTOR=single`` selects SingleThreadedExecutor, driven the same way.
 
     Args:
         node: The node.
@@ -86,6 +97,7 @@ def spin(node, stopped=lambda: False):
         from rclpy.experimental import EventsExecutor
     except ImportError:
         choice = 'single'
+    executor: Executor
     if choice == 'single':
         executor = SingleThreadedExecutor(context=node.context)
     else:
@@ -100,17 +112,18 @@ def spin(node, stopped=lambda: False):
         executor.shutdown()
 
 
-def run_node(argv, make_node, run=spin, name='node'):
+def run_node(argv: list[str], make_node: Callable[[], NodeT],
+             run: Callable[[NodeT, Callable[[], bool]], None] = spin,
+             name: str = 'node') -> int:
     """Init rclpy with ``argv``, build ``make_node()``, ``run(node, stopped)``, shut down.
 
     The process handles SIGINT/SIGTERM itself; rclpy installs no handler. A signal is
     only recorded, ``run`` ends at its next step (``stopped()`` turns true), and then
     the executor, the node and the context are shut down in that order, further signals
-    ignored. rclpy's own handler shuts the context down from another thread at any
-    moment: a signal landing while the EventsExecutor started left it to abort the
-    process when destroyed ('Destroying callback manager with callbacks remaining',
-    exit -6, a few times in 50 Ctrl-Cs given just after start-up), and
-    SingleThreadedExecutor printed an AttributeError instead.
+    ignored. rclpy's own handler would shut the context down from another thread at any
+    moment, which an executor that is just starting does not survive cleanly (the
+    EventsExecutor can abort the process when destroyed, SingleThreadedExecutor prints
+    an AttributeError).
 
     Args:
         argv: Command-line arguments (with --ros-args).
@@ -121,7 +134,7 @@ def run_node(argv, make_node, run=spin, name='node'):
     Returns:
         0 after a signal, 1 after a configuration error.
     """
-    pending = []
+    pending: list[int] = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, frame: pending.append(signum))
     # Absurd inputs (1e308) overflow inside numpy; every result is checked for
@@ -132,7 +145,7 @@ def run_node(argv, make_node, run=spin, name='node'):
     except RuntimeError as err:  # rcl's RCLError: arguments or a params file it refuses
         rclpy.logging.get_logger(name).fatal(f'configuration error: {describe_rcl(err)}')
         return 1
-    node = None
+    node: Optional[NodeT] = None
     code = 0
     try:
         if pending:  # a signal while rclpy started: a stop
@@ -158,13 +171,13 @@ def run_node(argv, make_node, run=spin, name='node'):
     return code
 
 
-def ignore_signals():
+def ignore_signals() -> None:
     """Ignore SIGINT and SIGTERM from now on: a stop is under way."""
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, signal.SIG_IGN)
 
 
-def main_of(run, interrupted=0):
+def main_of(run: Callable[[], int], interrupted: int = 0) -> int:
     """Wrap a ``run() -> exit code`` so a late KeyboardInterrupt is still a clean stop.
 
     rclpy's SIGINT handler chains to Python's, so a KeyboardInterrupt can land during
@@ -177,7 +190,8 @@ def main_of(run, interrupted=0):
         return interrupted
 
 
-def tool_main(args, parse_args, run, interrupted=0):
+def tool_main(args: Optional[Sequence[str]], parse_args: Callable[[list[str]], Options],
+              run: Callable[[list[str], Options], int], interrupted: int = 0) -> int:
     """Run a tool as its ``main()``: parse its own options (ROS arguments removed), run.
 
     Args:

@@ -26,6 +26,12 @@ import dataclasses
 from importlib import resources
 import math
 import types
+from typing import Any
+from typing import Callable
+from typing import Iterator
+from typing import Mapping
+from typing import Optional
+from typing import Sequence
 
 import yaml
 
@@ -41,6 +47,15 @@ TYPES = {'string': str, 'bool': bool, 'double': float, 'int': int,
          'string_array': tuple, 'double_array': tuple, 'bool_array': tuple, 'int_array': tuple}
 #: Keys a parameter may have: the library's, plus our ``unit``.
 KEYS = {'type', 'default_value', 'description', 'read_only', 'validation', 'unit'}
+
+#: A parameter value as a params file, ``-p`` or rclpy gives it, or as
+#: :meth:`ParameterSpec.typed` stores it: str, bool, int, float, or a list or tuple of
+#: them for an array. Which one is the parameter's spec ``type``, known at run time only.
+Value = Any
+#: A parameter snapshot (:meth:`Schema.snapshot`): frozen dataclasses built from the
+#: schema at run time, one attribute per parameter (groups nested: ``params.contact.
+#: release_ratio``), so the checker cannot know its fields.
+Snapshot = Any
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,7 +75,7 @@ class ParameterSpec:
 
     name: str
     type: str
-    default: object
+    default: Value
     description: str
     read_only: bool
     unit: str
@@ -86,14 +101,14 @@ class ParameterSpec:
         """True for the *_array types."""
         return self.type.endswith('_array')
 
-    def validator(self, name):
+    def validator(self, name: str) -> Optional[tuple[Any, ...]]:
         """Return the arguments of validator ``name``, or None when it is not used."""
         for key, args in self.validation:
             if key == name:
                 return args
         return None
 
-    def typed(self, value):
+    def typed(self, value: Value) -> Value:
         """Return ``value`` as the snapshot stores it (tuples for arrays, floats)."""
         if value is None:
             return None
@@ -103,7 +118,7 @@ class ParameterSpec:
         return float(value) if self.type == 'double' else value
 
 
-def _parse(tree, prefix=''):
+def _parse(tree: Mapping[str, Any], prefix: str = '') -> Iterator[ParameterSpec]:
     for key, value in tree.items():
         name = f'{prefix}{key}'
         if not isinstance(value, dict):
@@ -133,7 +148,7 @@ class Schema:
         path: The schema YAML (default: the package's dynamics_node_parameters.yaml).
     """
 
-    def __init__(self, path=None):
+    def __init__(self, path: Optional[str] = None) -> None:
         if path is None:
             text = resources.files(__package__).joinpath(SCHEMA_FILE).read_text('utf-8')
         else:
@@ -152,7 +167,7 @@ class Schema:
                     raise ConfigurationError(f'schema: {spec.name}: unknown validator {key}')
         self.snapshot_type = _snapshot_type(self.specs)
 
-    def spec(self, name):
+    def spec(self, name: str) -> Optional[ParameterSpec]:
         """Return the spec of a parameter name (patterns included), or None."""
         spec = self._by_name.get(name)
         if spec is None:
@@ -161,17 +176,28 @@ class Schema:
                     return pattern
         return spec
 
+    def require(self, name: str) -> ParameterSpec:
+        """Return the spec of a parameter name that must be in the schema.
+
+        Raises:
+            ConfigurationError: no parameter (or pattern) of the schema has that name.
+        """
+        spec = self.spec(name)
+        if spec is None:
+            raise ConfigurationError(f"unknown parameter '{name}'")
+        return spec
+
     @property
-    def names(self):
+    def names(self) -> tuple[str, ...]:
         """Names of the parameters that are not patterns, in the file's order."""
         return tuple(self._by_name)
 
     @property
-    def runtime_names(self):
+    def runtime_names(self) -> tuple[str, ...]:
         """Names of the parameters that may change at runtime."""
         return tuple(n for n, s in self._by_name.items() if not s.read_only)
 
-    def check(self, name, value, context):
+    def check(self, name: str, value: Value, context: custom.Context) -> None:
         """Raise ConfigurationError if ``value`` is not valid for parameter ``name``.
 
         Args:
@@ -200,7 +226,7 @@ class Schema:
                 sep = '' if error.startswith('[') else ': '
                 raise ConfigurationError(f'{name}{sep}{error}{got}')
 
-    def snapshot(self, values):
+    def snapshot(self, values: Mapping[str, Value]) -> Snapshot:
         """Return the frozen, typed snapshot of a complete set of parameter values.
 
         Args:
@@ -209,7 +235,7 @@ class Schema:
         return _build(self.snapshot_type, self.specs, values)
 
 
-def _show(value):
+def _show(value: Value) -> str:
     if isinstance(value, (list, tuple)):
         return '[' + ', '.join(repr(v) for v in value) + ']'
     return repr(value)
@@ -217,53 +243,60 @@ def _show(value):
 
 # -- generate_parameter_library's built-in validators -------------------------------------
 
-def _finite_number(value):
+def _finite_number(value: object) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and \
         math.isfinite(value)
 
 
-def _unit(spec):
+def _unit(spec: ParameterSpec) -> str:
     return f' [{spec.unit}]' if spec.unit else ''
 
 
-def _bounds(spec, name, value, context, lower, upper):
+def _bounds(spec: ParameterSpec, name: str, value: Value, context: custom.Context,
+            lower: float, upper: float) -> Optional[str]:
     if not (_finite_number(value) and lower <= value <= upper):
         return f'must be in [{lower}, {upper}]{_unit(spec)}'
     return None
 
 
-def _gt_eq(spec, name, value, context, lower):
+def _gt_eq(spec: ParameterSpec, name: str, value: Value, context: custom.Context,
+           lower: float) -> Optional[str]:
     if not (_finite_number(value) and value >= lower):
         return f'must be finite and >= {lower}{_unit(spec)}'
     return None
 
 
-def _gt(spec, name, value, context, lower):
+def _gt(spec: ParameterSpec, name: str, value: Value, context: custom.Context,
+        lower: float) -> Optional[str]:
     if not (_finite_number(value) and value > lower):
         return f'must be finite and > {lower}{_unit(spec)}'
     return None
 
 
-def _one_of(spec, name, value, context, choices):
+def _one_of(spec: ParameterSpec, name: str, value: Value, context: custom.Context,
+            choices: Sequence[Value]) -> Optional[str]:
     if value not in choices:
         return 'must be one of ' + ', '.join(str(c) for c in choices)
     return None
 
 
-def _fixed_size(spec, name, value, context, size):
+def _fixed_size(spec: ParameterSpec, name: str, value: Value, context: custom.Context,
+                size: int) -> Optional[str]:
     if len(value) != size:
         return f'expected length {size}, got {len(value)}'
     return None
 
 
-def _unique(spec, name, value, context):
+def _unique(spec: ParameterSpec, name: str, value: Value,
+            context: custom.Context) -> Optional[str]:
     repeated = sorted({v for v in value if list(value).count(v) > 1})
     if repeated:
         return f'names must be unique ({repeated} repeat)'
     return None
 
 
-def _subset_of(spec, name, value, context, choices):
+def _subset_of(spec: ParameterSpec, name: str, value: Value, context: custom.Context,
+               choices: Sequence[Value]) -> Optional[str]:
     unknown = [v for v in value if v not in choices]
     if unknown:
         return f'unknown entries {unknown}; each must be one of ' + \
@@ -271,11 +304,13 @@ def _subset_of(spec, name, value, context, choices):
     return None
 
 
-def _not_empty(spec, name, value, context):
+def _not_empty(spec: ParameterSpec, name: str, value: Value,
+               context: custom.Context) -> Optional[str]:
     return 'must not be empty' if len(value) == 0 else None
 
 
-def _element_bounds(spec, name, value, context, lower=-math.inf, upper=math.inf):
+def _element_bounds(spec: ParameterSpec, name: str, value: Value, context: custom.Context,
+                    lower: float = -math.inf, upper: float = math.inf) -> Optional[str]:
     joints = context.joints if spec.validator(CUSTOM_PREFIX + 'per_joint') is not None \
         else None
     for i, v in enumerate(value):
@@ -287,23 +322,25 @@ def _element_bounds(spec, name, value, context, lower=-math.inf, upper=math.inf)
     return None
 
 
-def _lower_element_bounds(spec, name, value, context, lower):
+def _lower_element_bounds(spec: ParameterSpec, name: str, value: Value,
+                          context: custom.Context, lower: float) -> Optional[str]:
     return _element_bounds(spec, name, value, context, lower, math.inf)
 
 
 #: The built-in validators the schema uses: name -> f(spec, name, value, context, *args).
-BUILT_IN = {'bounds<>': _bounds, 'gt_eq<>': _gt_eq, 'gt<>': _gt, 'one_of<>': _one_of,
-            'fixed_size<>': _fixed_size, 'unique<>': _unique, 'subset_of<>': _subset_of,
-            'not_empty<>': _not_empty,
-            'element_bounds<>': _element_bounds,
-            'lower_element_bounds<>': _lower_element_bounds}
+BUILT_IN: dict[str, Callable[..., Optional[str]]] = {
+    'bounds<>': _bounds, 'gt_eq<>': _gt_eq, 'gt<>': _gt, 'one_of<>': _one_of,
+    'fixed_size<>': _fixed_size, 'unique<>': _unique, 'subset_of<>': _subset_of,
+    'not_empty<>': _not_empty,
+    'element_bounds<>': _element_bounds,
+    'lower_element_bounds<>': _lower_element_bounds}
 
 
 # -- the snapshot -------------------------------------------------------------------------
 
-def _snapshot_type(specs):
+def _snapshot_type(specs: Sequence[ParameterSpec]) -> type:
     """Build the frozen dataclasses of the snapshot: one per group, typed from the schema."""
-    tree = {}
+    tree: dict[str, Any] = {}
     for spec in specs:
         parts = spec.prefix.rstrip('.').split('.') if spec.is_pattern else spec.name.split('.')
         node = tree
@@ -311,8 +348,8 @@ def _snapshot_type(specs):
             node = node.setdefault(part, {})
         node[parts[-1]] = spec
 
-    def make(name, node):
-        fields = []
+    def make(name: str, node: Mapping[str, Any]) -> type:
+        fields: list[tuple[str, type]] = []
         for key, value in node.items():
             if isinstance(value, dict):
                 fields.append((key, make(key, value)))
@@ -325,8 +362,8 @@ def _snapshot_type(specs):
     return make('params', tree)
 
 
-def _build(cls, specs, values):
-    kwargs = {}
+def _build(cls: type, specs: Sequence[ParameterSpec], values: Mapping[str, Value]) -> Snapshot:
+    kwargs: dict[str, Any] = {}
     for spec in specs:
         if spec.is_pattern:
             path = spec.prefix.rstrip('.').split('.')
@@ -338,7 +375,7 @@ def _build(cls, specs, values):
     return _instantiate(cls, kwargs)
 
 
-def _assign(kwargs, path, value):
+def _assign(kwargs: dict[str, Any], path: Sequence[str], value: Value) -> None:
     node = kwargs
     for part in path[:-1]:
         if not isinstance(node.get(part), dict):
@@ -347,11 +384,11 @@ def _assign(kwargs, path, value):
     node[path[-1]] = value
 
 
-def _instantiate(cls, kwargs):
-    args = {}
+def _instantiate(cls: type, kwargs: Mapping[str, Any]) -> Snapshot:
+    args: dict[str, Any] = {}
     for field in dataclasses.fields(cls):
         value = kwargs.get(field.name)
-        if dataclasses.is_dataclass(field.type):
+        if isinstance(field.type, type) and dataclasses.is_dataclass(field.type):
             value = _instantiate(field.type, value if isinstance(value, dict) else {})
         args[field.name] = value
     return cls(**args)

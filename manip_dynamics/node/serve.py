@@ -26,15 +26,29 @@ throttled warning, nothing published. The work of a sample costs no Python loop 
 joints and allocates no message.
 """
 
+from array import array
 import math
 import time
+from typing import Optional
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.errors import SampleError
+from manip_dynamics.node.diagnostics import State
+from manip_dynamics.node.diagnostics import ThrottledLog
 from manip_dynamics.node.health import classify
+from manip_dynamics.node.health import SampleStats
+from manip_dynamics.node.inputs import ReferenceLatch
+from manip_dynamics.node.inputs import WrenchLatch
+from manip_dynamics.node.outputs import OutputSet
 from manip_dynamics.node.outputs import Sample
+from manip_dynamics.node.served_model import ServedModel
+
+if TYPE_CHECKING:
+    from sensor_msgs.msg import JointState
 
 
 class SampleServer:
@@ -56,9 +70,10 @@ class SampleServer:
     __slots__ = ('served', 'last_state', 'outputs', 'wrench', 'reference', 'stats', 'log',
                  '_sample')
 
-    def __init__(self, outputs, wrench, reference, stats, log):
-        self.served = None
-        self.last_state = None
+    def __init__(self, outputs: OutputSet, wrench: WrenchLatch, reference: ReferenceLatch,
+                 stats: SampleStats, log: ThrottledLog) -> None:
+        self.served: Optional[ServedModel] = None
+        self.last_state: Optional[State] = None
         self.outputs = outputs
         self.wrench = wrench
         self.reference = reference
@@ -66,12 +81,12 @@ class SampleServer:
         self.log = log
         self._sample = Sample()
 
-    def use(self, served):
+    def use(self, served: Optional[ServedModel]) -> None:
         """Serve ``served`` from the next sample on; forget what belonged to the old model."""
         self.served = served
         self.last_state = None
 
-    def serve(self, msg):
+    def serve(self, msg: 'JointState') -> bool:
         """Serve one JointState; return True if it was accepted and published."""
         served = self.served
         if served is None:
@@ -173,14 +188,17 @@ class SampleServer:
         self.last_state = (q, qd)
         return True
 
-    def _acceleration(self, msg, qd, served, source, now):
+    def _acceleration(self, msg: 'JointState', qd: Optional[NDArray[np.float64]],
+                      served: ServedModel, source: str,
+                      now: float) -> Optional[NDArray[np.float64]]:
         if source == 'topic':
             return self.reference.current(served, now, served.params.reference_timeout)
         stamp = msg.header.stamp
         t = stamp.sec + 1e-9 * stamp.nanosec
+        assert served.differentiator is not None  # configure() creates it
         return served.differentiator.update(t, np.zeros(served.model.n) if qd is None else qd)
 
-    def _partial_efforts(self, efforts, count):
+    def _partial_efforts(self, efforts: int, count: int) -> None:
         """Count and warn about a sample whose effort does not cover its names."""
         stats = self.stats
         stats.caveat('partial_effort')
@@ -189,7 +207,7 @@ class SampleServer:
                          f'or payload estimate from it ({stats.caveats["partial_effort"]} '
                          'such samples so far); publish one effort per name, or none')
 
-    def _without_reference(self, now, timeout):
+    def _without_reference(self, now: float, timeout: float) -> None:
         """Count and warn about a topic-sourced sample served without a fresh reference."""
         stats = self.stats
         stats.caveat('without_reference')
@@ -200,7 +218,8 @@ class SampleServer:
         self.log.warning('without_reference', f'acceleration_source is topic but {why}: '
                          f'qdd = 0 ({stats.caveats["without_reference"]} samples so far)')
 
-    def _efforts(self, effort, idx, count):
+    def _efforts(self, effort: 'array[float]', idx: NDArray[np.intp],
+                 count: int) -> Optional[NDArray[np.float64]]:
         """Return the sample's measured efforts in joint order, or None if it has none."""
         if len(effort) != count:
             return None  # no (or partial) efforts: nothing to estimate from

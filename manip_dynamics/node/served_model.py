@@ -24,6 +24,10 @@ robot_description) builds a new ServedModel and replaces the old one between two
 """
 
 import threading
+from typing import Any
+from typing import Optional
+from typing import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,6 +35,10 @@ from manip_dynamics.core.acceleration import VelocityDifferentiator
 from manip_dynamics.core.errors import ConfigurationError
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.errors import UnknownJointError
+from manip_dynamics.core.friction import Friction
+from manip_dynamics.core.model import DynamicsModel
+from manip_dynamics.core.model import ModelOptions
+from manip_dynamics.core.terms import DynamicsTerms
 from manip_dynamics.node import outputs
 from manip_dynamics.node.config import apply_parameters
 from manip_dynamics.node.external_estimate import ExternalTorques
@@ -39,10 +47,19 @@ from manip_dynamics.node.model_source import load_description
 from manip_dynamics.node.model_source import LOCKED_PREFIX
 from manip_dynamics.node.model_source import model_options as options_of
 from manip_dynamics.node.payload_feature import PayloadFeed
+from manip_dynamics.node.schema import Snapshot
 from manip_dynamics.node.torque_limits import TorqueLimits
 
+if TYPE_CHECKING:
+    from manip_dynamics.node.parameters import ParameterManager
 
-def model_options(parameters):
+#: What the loader thread hands back: (ServedModel or None, notes, the error or None).
+LoadResult = tuple[Optional['ServedModel'], list[str], Optional[DynamicsError]]
+#: A robot_description to load: (URDF text, model options, command_joints).
+_Job = tuple[str, ModelOptions, Optional[Sequence[str]]]
+
+
+def model_options(parameters: 'ParameterManager') -> ModelOptions:
     """Return the DynamicsModel keyword arguments from the model parameters' start-up values.
 
     Args:
@@ -80,7 +97,10 @@ class ServedModel:
         ConfigurationError: a command joint is not one of the model's joints.
     """
 
-    def __init__(self, model, command_joints=None):
+    terms: DynamicsTerms
+
+    def __init__(self, model: DynamicsModel,
+                 command_joints: Optional[Sequence[str]] = None) -> None:
         self.model = model
         joints = list(model.joint_names)
         self.joint_index = NameIndex(joints, 'joint_states')
@@ -94,18 +114,17 @@ class ServedModel:
         order = [joints.index(j) for j in command_joints]
         self.command_index = np.asarray(order, dtype=np.intp)
         self.command_identity = order == list(range(model.n))
-        self.differentiator = None
-        self.frame_ids = {}
-        self.params = None
-        self.friction = None
-        self.terms = None
+        self.differentiator: Optional[VelocityDifferentiator] = None
+        self.frame_ids: dict[str, int] = {}
+        self.params: Snapshot = None
+        self.friction: Optional[Friction] = None
         self.external_torques = ExternalTorques(model)
         self.limits = TorqueLimits(model, self.command_index)
         self.payload_feed = PayloadFeed(model)
-        self.feeds = (self.payload_feed,)
+        self.feeds: tuple[outputs.Feed, ...] = (self.payload_feed,)
         self.messages = outputs.allocate(self)
 
-    def parameter_values(self):
+    def parameter_values(self) -> dict[str, Any]:
         """Return the values of the read-only model parameters that this model uses."""
         model = self.model
         return {'joints': list(model.joint_names),
@@ -113,7 +132,7 @@ class ServedModel:
                 'armature': [float(a) for a in model.armature],
                 'command_joints': list(self.command_joints)}
 
-    def configure(self, params):
+    def configure(self, params: Snapshot) -> None:
         """Apply a parameter snapshot (gravity, payload, friction, filter, estimate).
 
         Called between two samples.
@@ -139,33 +158,32 @@ class ServedModel:
 class DescriptionLoader:
     """Builds the ServedModel of each robot_description message in a background thread.
 
-    Parsing and building a large description (a 10 MB URDF of shapes takes about
-    0.7 s) would otherwise stall serving; the thread lets the executor run between the
-    loader's steps, which are short because the XML is parsed in chunks and Pinocchio
-    builds from the text without geometry (measured on such a URDF: the executor
-    thread waited at most about 50 ms for the GIL, against 0.5 s before). The node
+    Parsing and building a large description would otherwise stall serving; the thread
+    lets the executor run between the loader's steps, which are short because the XML
+    is parsed in chunks and Pinocchio builds from the text without geometry. The node
     takes the results with :meth:`results` from one of its own callbacks and swaps
     the model there, between two samples. Only the newest waiting
     description is kept: one that arrives while another loads replaces an older waiting
     one.
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._lock = threading.Lock()
-        self._thread = None
-        self._waiting = None
-        self._done = []
+        self._thread: Optional[threading.Thread] = None
+        self._waiting: Optional[_Job] = None
+        self._done: list[LoadResult] = []
 
     @property
-    def busy(self):
+    def busy(self) -> bool:
         """True while a description is being loaded or waits to be."""
         with self._lock:
             return self._thread is not None
 
-    def submit(self, urdf, options, command_joints):
+    def submit(self, urdf: str, options: ModelOptions,
+               command_joints: Optional[Sequence[str]]) -> None:
         """Load ``urdf`` with the model ``options`` (see :func:`model_options`)."""
         with self._lock:
-            job = (urdf, options, command_joints)
+            job: _Job = (urdf, options, command_joints)
             if self._thread is not None:
                 self._waiting = job
                 return
@@ -173,18 +191,18 @@ class DescriptionLoader:
                                             name='robot_description loader')
             self._thread.start()
 
-    def results(self):
+    def results(self) -> list[LoadResult]:
         """Return and forget the finished loads: [(ServedModel or None, notes, error)]."""
         with self._lock:
             done, self._done = self._done, []
         return done
 
-    def _work(self, job):
+    def _work(self, job: Optional[_Job]) -> None:
         while job is not None:
             urdf, options, command_joints = job
             try:
                 model, notes = load_description(urdf, options)
-                result = (ServedModel(model, command_joints), notes, None)
+                result: LoadResult = (ServedModel(model, command_joints), notes, None)
             except DynamicsError as err:
                 result = (None, [], err)
             with self._lock:

@@ -31,14 +31,24 @@ statically at the sample's pose, from the planned g (with the configured payload
 """
 
 import math
+from typing import TYPE_CHECKING
+from typing import Union
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
 import numpy as np
+from numpy.typing import NDArray
 from std_msgs.msg import Float64
 
 from manip_dynamics.core.limits import capacity_from_terms
 from manip_dynamics.core.limits import effort_limits
+from manip_dynamics.core.model import DynamicsModel
+from manip_dynamics.core.terms import DynamicsTerms
+
+if TYPE_CHECKING:
+    from manip_dynamics.node.messages import Built
+    from manip_dynamics.node.outputs import Sample
+    from manip_dynamics.node.served_model import ServedModel
 
 
 class TorqueLimits:
@@ -58,7 +68,7 @@ class TorqueLimits:
         clamped_samples: ~/effort_command samples clamped, since the model loaded.
     """
 
-    def __init__(self, model, command_index):
+    def __init__(self, model: DynamicsModel, command_index: NDArray[np.intp]) -> None:
         self.names = tuple(model.joint_names)
         self.limits = effort_limits(model)
         finite = np.isfinite(self.limits)
@@ -74,7 +84,7 @@ class TorqueLimits:
         self._over_in_period = 0
         self._clamped_in_period = 0
 
-    def check(self, tau):
+    def check(self, tau: NDArray[np.float64]) -> int:
         """Record |tau| / limit of a sample; return the joint over its limit, or -1.
 
         Args:
@@ -96,13 +106,13 @@ class TorqueLimits:
         self._over_in_period += 1
         return worst
 
-    def over_text(self, joint, tau):
+    def over_text(self, joint: int, tau: NDArray[np.float64]) -> str:
         """Return the warning for a sample whose joint ``joint`` (index) is over its limit."""
         return (f'modelled torque over the URDF effort limit: {self.names[joint]} |tau| '
                 f'{abs(float(tau[joint])):.4g} > {self.limits[joint]:.4g} (ratio '
                 f'{self.ratio[joint]:.3f}; samples over a limit so far: {self.over_samples})')
 
-    def clamp(self, command):
+    def clamp(self, command: NDArray[np.float64]) -> bool:
         """Clamp a command (command_joints order) to the limits in place.
 
         Returns:
@@ -116,7 +126,7 @@ class TorqueLimits:
         self._clamped_in_period += 1
         return True
 
-    def status(self, name, clamp):
+    def status(self, name: str, clamp: bool) -> DiagnosticStatus:
         """Return the ``<name>: effort limits`` DiagnosticStatus and start a new period.
 
         Args:
@@ -124,7 +134,7 @@ class TorqueLimits:
             clamp: The current command_clamp_to_limits.
         """
         status = DiagnosticStatus(name=f'{name}: effort limits', hardware_id=name)
-        values = {}
+        values: dict[str, object] = {}
         for joint, limit in zip(self.names, self.limits):
             values[f'effort_limit.{joint}'] = f'{limit:.6g}' if math.isfinite(limit) else 'none'
         for joint, ratio in zip(self.names, self.ratio):
@@ -152,13 +162,14 @@ class TorqueLimits:
         return status
 
 
-def capacity_output(served):
+def capacity_output(served: 'ServedModel') -> 'Built':
     """Build ~/payload_capacity for one served model: (message, fill); needs g and J."""
     msg = Float64()
     model = served.model
     limits = served.limits.limits
 
-    def fill(terms, sample):
+    def fill(terms: DynamicsTerms, sample: 'Sample') -> Union[bool, str]:
+        assert terms.J is not None  # planned: the output needs 'J'
         capacity = float(np.min(capacity_from_terms(terms.g, terms.J, model.gravity, limits)))
         if not math.isfinite(capacity):
             return ('~/payload_capacity not published: no joint with an effort limit is '

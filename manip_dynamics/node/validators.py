@@ -27,10 +27,16 @@ import math
 from typing import Callable
 from typing import NamedTuple
 from typing import Optional
+from typing import TYPE_CHECKING
 
 from manip_dynamics.core.errors import ConfigurationError
 from manip_dynamics.core.errors import DynamicsError
+from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.core.payload import payload_inertia
+
+if TYPE_CHECKING:
+    from manip_dynamics.node.schema import ParameterSpec
+    from manip_dynamics.node.schema import Value
 
 
 class Context(NamedTuple):
@@ -41,8 +47,8 @@ class Context(NamedTuple):
         values: Every candidate parameter value of the request, by name.
     """
 
-    joints: Optional[tuple]
-    values: dict
+    joints: Optional[tuple[str, ...]]
+    values: dict[str, 'Value']
 
 
 class Validator(NamedTuple):
@@ -56,13 +62,13 @@ class Validator(NamedTuple):
             loaded, or None to keep the empty default.
     """
 
-    check: Callable
+    check: Callable[[str, 'Value', Context], Optional[str]]
     doc: str
     default: str = ''
-    resolve: Optional[Callable] = None
+    resolve: Optional[Callable[[DynamicsModel], 'Value']] = None
 
 
-def _per_joint(name, value, context):
+def _per_joint(name: str, value: 'Value', context: Context) -> Optional[str]:
     joints = context.joints
     if joints is not None and len(value) != len(joints):
         return f'expected length {len(joints)} (one per joint: {list(joints)}), ' \
@@ -70,7 +76,7 @@ def _per_joint(name, value, context):
     return None
 
 
-def _finite(name, value, context):
+def _finite(name: str, value: 'Value', context: Context) -> Optional[str]:
     values = value if isinstance(value, (list, tuple)) else [value]
     for i, v in enumerate(values):
         if not (isinstance(v, (int, float)) and math.isfinite(v)):
@@ -79,11 +85,11 @@ def _finite(name, value, context):
     return None
 
 
-def _checked_by_the_model(name, value, context):
+def _checked_by_the_model(name: str, value: 'Value', context: Context) -> Optional[str]:
     return None  # the model loader raises the error, naming this parameter
 
 
-def _subset_of_joints(name, value, context):
+def _subset_of_joints(name: str, value: 'Value', context: Context) -> Optional[str]:
     joints = context.joints
     if joints is None:
         return None
@@ -93,7 +99,7 @@ def _subset_of_joints(name, value, context):
     return None
 
 
-def _physical_payload(name, value, context):
+def _physical_payload(name: str, value: 'Value', context: Context) -> Optional[str]:
     values = context.values
     try:
         payload_inertia(values.get('payload.mass', 0.0), values.get('payload.com', (0.0,) * 3),
@@ -123,12 +129,12 @@ VALIDATORS = {
 }
 
 
-def custom_names(spec):
+def custom_names(spec: 'ParameterSpec') -> list[str]:
     """Return the custom validator names of a spec, in the schema's order."""
     return [key.split('::', 1)[1] for key, _ in spec.validation if '::' in key]
 
 
-def describe_default(spec):
+def describe_default(spec: 'ParameterSpec') -> str:
     """Return what a spec's empty default stands for ('' when nothing)."""
     for name in custom_names(spec):
         if VALIDATORS[name].default:
@@ -136,13 +142,13 @@ def describe_default(spec):
     return ''
 
 
-def is_model_derived(spec):
+def is_model_derived(spec: 'ParameterSpec') -> bool:
     """Say whether a spec's default is resolved from the loaded model (an empty default)."""
     return spec.default in ('', ()) and any(
         VALIDATORS[name].resolve is not None for name in custom_names(spec))
 
 
-def resolve_default(spec, model):
+def resolve_default(spec: 'ParameterSpec', model: DynamicsModel) -> 'Value':
     """Return the value of a spec's empty default for ``model`` (or the default itself)."""
     for name in custom_names(spec):
         resolve = VALIDATORS[name].resolve
