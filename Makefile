@@ -5,6 +5,7 @@
 #   make node             only dynamics_node on config/$(ROBOT).yaml
 #   make plot             write dynamics_$(ROBOT).png: tau split into its terms, and the energies
 #   make test             the whole test suite
+#   make lint             flake8, pep257, copyright and xmllint tests, then mypy (setup.cfg)
 #   make terms            print the dynamic terms of $(ROBOT) at a sample state
 #   make bench            benchmarks, ~6 min: writes BENCHMARKS.md (BENCH_ARGS=--quick: ~2 min)
 #   make docs             regenerate the parameter table and config/reference.yaml from the schema
@@ -60,6 +61,7 @@ docs: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/python -m pytest test/test_flake8.py test/test_pep257.py test/test_copyright.py test/test_xmllint.py
+	$(BIN)/python -m mypy manip_dynamics
 
 clean:
-	rm -rf $(VENV) build install log .pytest_cache dynamics_*.png
+	rm -rf $(VENV) build install log .pytest_cache .mypy_cache dynamics_*.png
