@@ -5,6 +5,7 @@
 #   make node             only dynamics_node on config/$(ROBOT).yaml
 #   make plot             write dynamics_$(ROBOT).png: tau split into its terms, and the energies
 #   make test             the whole test suite
+#   make lint             flake8, pep257, copyright and xmllint tests, then mypy (setup.cfg)
 #   make terms            print the dynamic terms of $(ROBOT) at a sample state
 #   make identify         identification with no robot: excite, record and identify a simulated
 #                         arm whose dynamics differ from config/$(ROBOT).yaml (~2 min; identify_$(ROBOT)/)
@@ -65,6 +66,7 @@ docs: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/python -m pytest test/test_flake8.py test/test_pep257.py test/test_copyright.py test/test_xmllint.py
+	$(BIN)/python -m mypy manip_dynamics
 
 clean:
-	rm -rf $(VENV) build install log .pytest_cache dynamics_*.png identify_*
+	rm -rf $(VENV) build install log .pytest_cache .mypy_cache dynamics_*.png identify_*
