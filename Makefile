@@ -7,7 +7,10 @@
 #   make test             the whole test suite; TESTS=<paths or node ids> runs only those,
 #                         e.g. make test TESTS=test/core/test_terms.py (doc/contributing.md)
 #   make test-core        the tests that need no ROS (core, tools), with ROS unimportable
+#   make lint             flake8, pep257, copyright and xmllint tests, then mypy (setup.cfg)
 #   make terms            print the dynamic terms of $(ROBOT) at a sample state
+#   make identify         identification with no robot: excite, record and identify a simulated
+#                         arm whose dynamics differ from config/$(ROBOT).yaml (~2 min; identify_$(ROBOT)/)
 #   make bench            benchmarks, ~6 min: writes BENCHMARKS.md (BENCH_ARGS=--quick: ~2 min)
 #   make docs             regenerate the parameter table and config/reference.yaml from the schema
 
@@ -27,7 +30,7 @@ CORE_TESTS ?= test/core test/tools test/node/test_resets.py
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export RCUTILS_COLORIZED_OUTPUT ?= 0
 
-.PHONY: venv run node plot test test-core terms lint docs clean
+.PHONY: venv run node plot test test-core terms lint docs clean identify
 
 venv: $(STAMP)
 
@@ -51,6 +54,9 @@ plot: $(STAMP)
 terms: $(STAMP)
 	$(BIN)/dynamics_terms --robot $(ROBOT)
 
+identify: $(STAMP)
+	$(BIN)/python -m manip_dynamics.demo.identify_loop --config $(CONFIG) --output-dir identify_$(ROBOT)
+
 test: $(STAMP)
 	$(BIN)/python -m pytest $(TESTS) $(PYTEST_ARGS)
 
@@ -69,6 +75,7 @@ docs: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/python -m pytest test/test_flake8.py test/test_pep257.py test/test_copyright.py test/test_xmllint.py
+	$(BIN)/python -m mypy manip_dynamics
 
 clean:
-	rm -rf $(VENV) build install log .pytest_cache dynamics_*.png
+	rm -rf $(VENV) build install log .pytest_cache .mypy_cache dynamics_*.png identify_*

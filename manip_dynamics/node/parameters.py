@@ -16,27 +16,34 @@
 
 :class:`ParameterManager` declares every parameter with its descriptor (description
 with the unit, read-only flag, floating-point range from ``bounds<>``, the allowed
-values as additional constraints), coerces YAML integers of double parameters to doubles
-(at start-up and at runtime), validates start-up values together once the model is known,
-and validates each runtime request as a whole. Each accepted change hands the node one
-new frozen, typed snapshot. The three parameter callbacks have one job each: pre-set
-coerces, on-set validates, post-set publishes the snapshot.
-
-:class:`AtomicParameterService` makes a set_parameters request all or nothing.
+values as additional constraints), reads YAML integers of double parameters as doubles at
+start-up, validates the start-up values together once the model is known, and validates
+each runtime request as a whole. Two parameter callbacks, one job each: on-set validates
+a request, post-set builds the new frozen, typed snapshot and hands it to the node.
+What rclpy offers no public API for is in :mod:`manip_dynamics.node.rclpy_adapter`.
 """
+
+from typing import Callable
+from typing import Iterable
+from typing import Optional
 
 from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.exceptions import ParameterNotDeclaredException
-from rclpy.exceptions import ParameterUninitializedException
+from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.parameter_service import ParameterService
 
 from manip_dynamics.core.errors import ConfigurationError
+from manip_dynamics.core.model import DynamicsModel
 from manip_dynamics.node import validators
 from manip_dynamics.node.parameter_docs import allowed_text
+from manip_dynamics.node.rclpy_adapter import parameter_overrides
+from manip_dynamics.node.rclpy_adapter import same_value
+from manip_dynamics.node.rclpy_adapter import set_read_only
+from manip_dynamics.node.schema import ParameterSpec
 from manip_dynamics.node.schema import Schema
+from manip_dynamics.node.schema import Snapshot
+from manip_dynamics.node.schema import Value
 
 #: rclpy's parameter type of each schema type.
 PARAMETER_TYPES = {
@@ -46,7 +53,7 @@ PARAMETER_TYPES = {
     'bool_array': Parameter.Type.BOOL_ARRAY, 'int_array': Parameter.Type.INTEGER_ARRAY}
 
 
-def coerced(spec, param):
+def coerced(spec: Optional[ParameterSpec], param: Parameter) -> Parameter:
     """Return ``param`` with a YAML integer (array) turned into the double (array) it means."""
     if spec is None or not spec.is_double:
         return param
@@ -58,7 +65,7 @@ def coerced(spec, param):
     return param
 
 
-def descriptor(spec):
+def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     """Return the ParameterDescriptor of a schema spec."""
     unit = f' [{spec.unit}]' if spec.unit else ''
     result = ParameterDescriptor(description=spec.description + unit,
@@ -81,17 +88,18 @@ class ParameterManager:
         schema: The :class:`~manip_dynamics.node.schema.Schema` (default: the package's).
     """
 
-    def __init__(self, node, on_change, schema=None):
+    def __init__(self, node: Node, on_change: Callable[[Snapshot, list[str]], None],
+                 schema: Optional[Schema] = None) -> None:
         self.schema = schema or Schema()
         self._node = node
         self._on_change = on_change
-        self._values = {}
-        self._joints = None
-        self._model = None
+        self._values: dict[str, Value] = {}
+        self._joints: Optional[tuple[str, ...]] = None
+        self._model: Optional[DynamicsModel] = None
         self._declaring = True
         self._adopting = False
-        self.snapshot = None
-        overrides = node._parameter_overrides  # rclpy's start-up values, before declaration
+        self.snapshot: Snapshot = None
+        overrides = parameter_overrides(node)  # rclpy's start-up values, before declaration
         for name, param in list(overrides.items()):
             spec = self.schema.spec(name)
             if spec is not None and spec.is_array and param.type_ == Parameter.Type.NOT_SET:
@@ -107,16 +115,16 @@ class ParameterManager:
 
     # -- start-up -------------------------------------------------------------------------
 
-    def override(self, name):
+    def override(self, name: str) -> Value:
         """Return the start-up value of a parameter (params file or -p), or None.
 
         Raises:
             ConfigurationError: the value has the wrong type.
         """
-        param = self._node._parameter_overrides.get(name)
+        param = parameter_overrides(self._node).get(name)
         if param is None:
             return None
-        spec = self.schema.spec(name)
+        spec = self.schema.require(name)
         expected = PARAMETER_TYPES[spec.type]
         if param.type_ != expected:
             raise ConfigurationError(
@@ -124,12 +132,12 @@ class ParameterManager:
                 f'({param.value!r})')
         return param.value
 
-    def overrides_matching(self, prefix):
+    def overrides_matching(self, prefix: str) -> dict[str, Value]:
         """Return {name: value} of the start-up values whose name starts with ``prefix``."""
-        return {name: self.override(name) for name in self._node._parameter_overrides
+        return {name: self.override(name) for name in parameter_overrides(self._node)
                 if name.startswith(prefix)}
 
-    def check_start_up(self, model):
+    def check_start_up(self, model: Optional[DynamicsModel]) -> None:
         """Validate every start-up value of the schema's parameters together.
 
         Args:
@@ -140,8 +148,8 @@ class ParameterManager:
         """
         self._joints = tuple(model.joint_names) if model is not None else None
         self._model = model
-        given = {}
-        for name in self._node._parameter_overrides:
+        given: dict[str, Value] = {}
+        for name in parameter_overrides(self._node):
             if self.schema.spec(name) is not None:
                 given[name] = self.override(name)
         candidate = {spec.name: self._default(spec, model) for spec in self.schema.specs
@@ -151,14 +159,14 @@ class ParameterManager:
         for name, value in given.items():
             self.schema.check(name, value, context)
 
-    def declare(self, names, model):
+    def declare(self, names: Iterable[str], model: Optional[DynamicsModel]) -> None:
         """Declare parameters (schema names; a pattern declares its start-up names).
 
         Model-derived defaults (an empty default the schema resolves from the model)
         take the model's value; without a model they are declared without a value.
         """
         for name in names:
-            spec = self.schema.spec(name)
+            spec = self.schema.require(name)
             if spec.is_pattern:
                 for given in self.overrides_matching(spec.prefix):
                     self._declare(given, PARAMETER_TYPES[spec.type], spec)
@@ -170,13 +178,13 @@ class ParameterManager:
                 default = list(default)
             self._declare(name, default, spec)
 
-    def finish(self):
+    def finish(self) -> Snapshot:
         """End the start-up: build the first snapshot; runtime requests are validated."""
         self._declaring = False
         self.snapshot = self.schema.snapshot(self._values)
         return self.snapshot
 
-    def adopt(self, model, values):
+    def adopt(self, model: DynamicsModel, values: dict[str, Value]) -> list[str]:
         """Make a model loaded from the robot_description topic current for the parameters.
 
         The read-only model parameters take the values the model uses (in topic mode they
@@ -199,7 +207,7 @@ class ParameterManager:
         self._model = model
         n = model.n
         updates = dict(values)
-        reset = []
+        reset: list[str] = []
         for spec in self.schema.specs:
             if spec.read_only or 'per_joint' not in validators.custom_names(spec):
                 continue
@@ -208,16 +216,13 @@ class ParameterManager:
                 updates[spec.name] = [0.0] * n
                 if current is not None and any(current):
                     reset.append(spec.name)
-        params = [Parameter(name, PARAMETER_TYPES[self.schema.spec(name).type], value)
+        params = [Parameter(name, PARAMETER_TYPES[self.schema.require(name).type], value)
                   for name, value in updates.items()
-                  if not _same(value, self._values.get(name))]
+                  if not same_value(value, self._values.get(name))]
         if params:
-            node = self._node
-            descriptors = {p.name: node.describe_parameter(p.name) for p in params}
             self._adopting = True
             try:
-                # The only rclpy call that sets read-only parameters after declaration.
-                result = node._set_parameters_atomically_common(params, descriptors)
+                result = set_read_only(self._node, params)
             finally:
                 self._adopting = False
             if not result.successful:
@@ -225,7 +230,7 @@ class ParameterManager:
         self.snapshot = self.schema.snapshot(self._values)
         return reset
 
-    def is_model_value(self, name, value):
+    def is_model_value(self, name: str, value: Value) -> bool:
         """Say whether an undeclared locked joint position is what the model already has.
 
         ``ros2 param load`` of a config into a node started without it sends such values.
@@ -237,20 +242,20 @@ class ParameterManager:
         locked = model.locked_joint_positions.get(name[len(spec.prefix):])
         return locked is not None and isinstance(value, float) and locked == value
 
-    def _default(self, spec, model):
+    def _default(self, spec: ParameterSpec, model: Optional[DynamicsModel]) -> Value:
         if model is not None:
             return validators.resolve_default(spec, model)
         if validators.is_model_derived(spec):
             return None  # the model decides; no value until it is loaded
         return spec.default
 
-    def _declare(self, name, default, spec):
+    def _declare(self, name: str, default: Value, spec: ParameterSpec) -> None:
         value = self._node.declare_parameter(name, default, descriptor(spec)).value
         self._values[name] = value
 
     # -- runtime --------------------------------------------------------------------------
 
-    def _validate(self, parameters):
+    def _validate(self, parameters: list[Parameter]) -> SetParametersResult:
         result = SetParametersResult(successful=True)
         if self._declaring:
             return result  # start-up values were validated together by check_start_up
@@ -268,7 +273,7 @@ class ParameterManager:
             result.reason = str(err)
         return result
 
-    def _publish(self, parameters):
+    def _publish(self, parameters: list[Parameter]) -> None:
         changed = [p.name for p in parameters if self.schema.spec(p.name) is not None]
         for p in parameters:
             if p.name in changed:
@@ -277,95 +282,3 @@ class ParameterManager:
             return
         self.snapshot = self.schema.snapshot(self._values)
         self._on_change(self.snapshot, changed)
-
-
-def _has_value(node, name):
-    """Say whether the declared parameter ``name`` has a value (is not uninitialized)."""
-    try:
-        node.get_parameter(name)
-    except ParameterUninitializedException:
-        return False
-    return True
-
-
-def _same(a, b):
-    """Say whether two parameter values are equal (arrays compare element by element)."""
-    if isinstance(a, (list, tuple)) or hasattr(a, 'tolist'):
-        return b is not None and list(a) == list(b)
-    return a == b
-
-
-class AtomicParameterService(ParameterService):
-    """The standard parameter services, with set_parameters made all-or-nothing.
-
-    rclpy applies each parameter of a set_parameters request on its own, so a
-    request mixing a valid and an invalid value would half-apply. Here the
-    request is applied atomically: either every value is set, or none is and
-    every result carries the reason. A read-only parameter given with its current
-    value is not a change (``ros2 param load`` of a dump or of the node's own
-    config file sends every parameter), and a malformed value (an unknown
-    ParameterValue type) is refused with a reason instead of ending the node;
-    set_parameters_atomically follows the same rules.
-
-    list_parameters names only the parameters that have a value. The per-model
-    ones (``joints``, ``friction.*``, ...) have none until a model from the
-    robot_description topic arrives; rclpy's get_parameters answers nothing at
-    all for a request that names one of them, so ``ros2 param dump`` of a node
-    still waiting for its model would print an empty mapping (and a restart
-    from it would not wait for the topic).
-    """
-
-    def _set_parameters_callback(self, request, response):
-        result = self._apply(request.parameters)
-        response.results = [result for _ in request.parameters]
-        return response
-
-    def _set_parameters_atomically_callback(self, request, response):
-        response.result = self._apply(request.parameters)
-        return response
-
-    def _list_parameters_callback(self, request, response):
-        response = super()._list_parameters_callback(request, response)
-        node = self._get_node()
-        names = [name for name in response.result.names if _has_value(node, name)]
-        prefixes = []
-        for name in names:
-            prefix = name.rpartition('.')[0]
-            if prefix and prefix not in prefixes:
-                prefixes.append(prefix)
-        response.result.names = names
-        response.result.prefixes = prefixes
-        return response
-
-    def _apply(self, messages):
-        """Apply rcl_interfaces/Parameter messages all or nothing; return one result."""
-        node = self._get_node()
-        try:
-            params = [Parameter.from_parameter_msg(p) for p in messages]
-        except (ValueError, TypeError, AttributeError) as err:
-            return SetParametersResult(successful=False, reason='nothing in this request was '
-                                       f'applied: malformed parameter value ({err})')
-        changes = [p for p in params if not self._unchanged_read_only(node, p)]
-        result = SetParametersResult(successful=True)
-        if changes:
-            try:
-                result = node.set_parameters_atomically(changes)
-            except ParameterNotDeclaredException as err:
-                result = SetParametersResult(successful=False, reason=str(err))
-        if not result.successful:
-            result = SetParametersResult(
-                successful=False, reason=f'nothing in this request was applied: {result.reason}')
-        return result
-
-    @staticmethod
-    def _unchanged_read_only(node, param):
-        """Say whether ``param`` sets a read-only parameter to the value it has."""
-        if node.has_parameter(param.name):
-            if not _has_value(node, param.name):
-                return False
-            descriptor = node.describe_parameter(param.name)
-            current = node.get_parameter(param.name)
-            return descriptor.read_only and current.type_ == param.type_ and \
-                _same(current.value, param.value)
-        manager = getattr(node, 'parameters', None)
-        return manager is not None and manager.is_model_value(param.name, param.value)

@@ -14,7 +14,7 @@
 
 """The payload in dynamics_node: ~/payload, and its estimation from quasi-static poses.
 
-* :class:`EstimatorFeed` (one per served model, on the hot path): the core
+* :class:`PayloadFeed` (one per served model, on the hot path): the core
   :class:`~manip_dynamics.core.payload_estimation.PayloadEstimator` fed with every
   sample that carries efforts for every joint. Its residual is the inverse-dynamics
   residual tau_meas - tau, tau = B qdd + C qd + F_v qd + F_s sign(qd) + g (+ J^T h of a
@@ -24,7 +24,7 @@
   ~3.5 us at 1 kHz with the amortised call) and hands the estimator one
   average per period: at most 100 calls per second whatever the input rate, with the
   noise of every sample averaged in. It restarts when something the residual depends
-  on changes (see :meth:`EstimatorFeed.configure`).
+  on changes (see :meth:`PayloadFeed.configure`).
 * :class:`PayloadFeature` (the node's wiring): ``~/payload`` (the payload in use,
   latched), ``~/estimate_payload`` (std_srvs/Trigger) and ``~/estimated_payload``, and
   :meth:`PayloadFeature.reset`, the estimator's reset, registered with ``~/reset_estimator``
@@ -35,11 +35,6 @@ import traceback
 
 from geometry_msgs.msg import InertiaStamped
 import numpy as np
-from rclpy.qos import DurabilityPolicy
-from rclpy.qos import HistoryPolicy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
-from std_srvs.srv import Trigger
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.estimation import external_torques
@@ -47,14 +42,10 @@ from manip_dynamics.core.payload import param_set_snippet
 from manip_dynamics.core.payload import validate_payload
 from manip_dynamics.core.payload import yaml_snippet
 from manip_dynamics.core.payload_estimation import PayloadEstimator
+from manip_dynamics.node.estimators import OLDER_LIMIT
 
 #: Samples stamped within this span are averaged into one estimator sample [s].
 FEED_PERIOD = 0.01
-#: ~/payload and ~/estimated_payload: reliable, transient local, keep-last 1, so a
-#: subscriber that joins later receives the last message.
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _payload_in_use(params):
@@ -72,7 +63,7 @@ RESIDUAL_INPUTS = {
 }
 
 
-class EstimatorFeed:
+class PayloadFeed:
     """The payload estimator of one served model and its per-sample feed.
 
     Args:
@@ -86,6 +77,9 @@ class EstimatorFeed:
         stamps: (first, last) stamp of those samples [s].
         restarted: When the estimator last restarted, as a phrase ('at start-up',
             'after the last estimate', ...).
+        older: Samples skipped since the last restart because their stamp was older than
+            the last one fed (a second publisher with its own clock), and clock_resets:
+            restarts because the stamps kept going back (see :meth:`add`).
     """
 
     needs = frozenset({'tau'})
@@ -96,6 +90,7 @@ class EstimatorFeed:
         self.estimator = PayloadEstimator(model)
         self._q = np.zeros(n)
         self._qd = np.zeros(n)
+        self._qdd = np.zeros(n)
         self._r = np.zeros(n)
         self._residual = np.zeros(n)
         self._count = 0
@@ -105,17 +100,32 @@ class EstimatorFeed:
         self.received = 0
         self.stamps = (0.0, 0.0)
         self.restarted = 'at start-up'
+        self.older = 0
+        self.clock_resets = 0
+        self._last = None
+        self._older_run = 0
 
     def add(self, terms, sample, qd):
         """Feed one accepted sample with efforts (the hot path: in-place sums only).
 
         Args:
-            terms: The sample's DynamicsTerms (q, tau and J^T h_e are read).
+            terms: The sample's DynamicsTerms (q, the qdd in tau, and tau are read).
             sample: The :class:`~manip_dynamics.node.outputs.Sample` (stamp, tau_meas).
             qd: The sample's measured velocities, or None when it had none.
         """
         stamp = sample.header.stamp
         t = stamp.sec + 1e-9 * stamp.nanosec
+        # As the momentum observer: a stamp older than the last one fed is another clock's
+        # (two publishers on joint_states) and is skipped; stamps that keep going back are
+        # a reset clock, from which the estimator starts afresh.
+        if self._last is not None and t < self._last:
+            self._older_run += 1
+            if self._older_run < OLDER_LIMIT:
+                self.older += 1
+                return
+            self.clock_resets += 1
+        self._older_run = 0
+        self._last = t
         if self._count and not 0.0 <= t - self._t0 < FEED_PERIOD:
             self._flush()
         # The raw inverse-dynamics residual, not the sample's tau_ext: that one may be
@@ -124,6 +134,7 @@ class EstimatorFeed:
         if self._count == 0:
             self._t0 = self._t_sum = t
             np.copyto(self._q, terms.q)
+            np.copyto(self._qdd, terms.qdd)
             np.copyto(self._r, residual)
             self._velocity = qd is not None
             if qd is not None:
@@ -131,6 +142,7 @@ class EstimatorFeed:
         else:
             self._t_sum += t
             self._q += terms.q
+            self._qdd += terms.qdd
             self._r += residual
             if qd is None:
                 self._velocity = False
@@ -147,7 +159,8 @@ class EstimatorFeed:
         count, self._count = self._count, 0
         qd = self._qd / count if self._velocity else None
         try:
-            self.estimator.add(self._t_sum / count, self._q / count, qd, self._r / count)
+            self.estimator.add(self._t_sum / count, self._q / count, qd, self._r / count,
+                               self._qdd / count)
         except DynamicsError:
             pass  # a non-finite average (overflowing inputs): the period is left out
 
@@ -168,6 +181,10 @@ class EstimatorFeed:
         self._count = 0
         self.received = 0
         self.restarted = why
+        self.older = 0
+        self.clock_resets = 0
+        self._last = None
+        self._older_run = 0
         return forgotten
 
     def configure(self, params, previous):
@@ -206,17 +223,16 @@ class PayloadFeature:
     """~/payload, ~/estimate_payload, ~/estimated_payload and the estimator's reset.
 
     Args:
-        node: The rclpy node.
+        node: The rclpy node (its clock, name and logger).
         server: The :class:`~manip_dynamics.node.serve.SampleServer` (its ``served``).
+        topics: The node's publishers by name (``~/payload``, ``~/estimated_payload``).
     """
 
-    def __init__(self, node, server):
+    def __init__(self, node, server, topics):
         self._node = node
         self._server = server
-        self._payload = node.create_publisher(InertiaStamped, '~/payload', LATCHED_QOS)
-        self._estimated = node.create_publisher(InertiaStamped, '~/estimated_payload',
-                                                LATCHED_QOS)
-        node.create_service(Trigger, '~/estimate_payload', self._on_estimate)
+        self._payload = topics['~/payload']
+        self._estimated = topics['~/estimated_payload']
 
     def publish(self, served):
         """Publish the payload in use on ~/payload (at start, on every change, new model)."""
@@ -235,10 +251,11 @@ class PayloadFeature:
         served = self._server.served
         if served is None:
             return None
-        forgotten = served.estimation.reset('on ~/reset_estimator')
+        forgotten = served.payload_feed.reset('on ~/reset_estimator')
         return f'restarted ({forgotten} samples with efforts forgotten)'
 
-    def _on_estimate(self, request, response):
+    def on_estimate(self, request, response):
+        """Serve ``~/estimate_payload`` (std_srvs/Trigger)."""
         try:
             response.success, response.message = self.estimate()
         except Exception as err:  # noqa: B902 - a bug must not end the node
@@ -254,8 +271,9 @@ class PayloadFeature:
         served = self._server.served
         if served is None:
             return False, 'no model loaded yet (waiting for the robot_description topic)'
-        feed = served.estimation
+        feed = served.payload_feed
         received, since, stamps = feed.received, feed.restarted, feed.stamps
+        older, resets = feed.older, feed.clock_resets
         result = feed.estimate()
         feed.reset('after the last estimate')
         restart = 'The estimator restarted: the next estimate uses the samples from now on.'
@@ -271,6 +289,11 @@ class PayloadFeature:
                 if received > 1 and last <= first:
                     what += (f', but their header stamps do not advance ({last:.9g} s): '
                              'the estimate judges stillness and poses over stamp time')
+            if older or resets:
+                what += (f'; {older} more were skipped and the estimator restarted {resets} '
+                         'times because their stamps went back (two publishers on '
+                         'joint_states with their own clocks, or a clock that was reset?): '
+                         'the estimate needs one stream of increasing stamps')
             return False, f'{result.message}. {what}. {restart}'
         payload = result.payload
         model = served.model

@@ -26,15 +26,29 @@ throttled warning, nothing published. The work of a sample costs no Python loop 
 joints and allocates no message.
 """
 
+from array import array
 import math
 import time
+from typing import Optional
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.errors import SampleError
+from manip_dynamics.node.diagnostics import State
+from manip_dynamics.node.diagnostics import ThrottledLog
 from manip_dynamics.node.health import classify
+from manip_dynamics.node.health import SampleStats
+from manip_dynamics.node.inputs import ReferenceLatch
+from manip_dynamics.node.inputs import WrenchLatch
+from manip_dynamics.node.outputs import OutputSet
 from manip_dynamics.node.outputs import Sample
+from manip_dynamics.node.served_model import ServedModel
+
+if TYPE_CHECKING:
+    from sensor_msgs.msg import JointState
 
 
 class SampleServer:
@@ -56,9 +70,10 @@ class SampleServer:
     __slots__ = ('served', 'last_state', 'outputs', 'wrench', 'reference', 'stats', 'log',
                  '_sample')
 
-    def __init__(self, outputs, wrench, reference, stats, log):
-        self.served = None
-        self.last_state = None
+    def __init__(self, outputs: OutputSet, wrench: WrenchLatch, reference: ReferenceLatch,
+                 stats: SampleStats, log: ThrottledLog) -> None:
+        self.served: Optional[ServedModel] = None
+        self.last_state: Optional[State] = None
         self.outputs = outputs
         self.wrench = wrench
         self.reference = reference
@@ -66,12 +81,12 @@ class SampleServer:
         self.log = log
         self._sample = Sample()
 
-    def use(self, served):
+    def use(self, served: Optional[ServedModel]) -> None:
         """Serve ``served`` from the next sample on; forget what belonged to the old model."""
         self.served = served
         self.last_state = None
 
-    def serve(self, msg):
+    def serve(self, msg: 'JointState') -> bool:
         """Serve one JointState; return True if it was accepted and published."""
         served = self.served
         if served is None:
@@ -93,13 +108,15 @@ class SampleServer:
                 raise SampleError(f'velocity has {len(velocity)} entries for {count} names')
             else:
                 qd = np.frombuffer(velocity)[idx]
-            source = params.acceleration_source
-            qdd = None if source == 'zero' else self._acceleration(msg, qd, served, source)
             now = time.monotonic()
+            source = params.acceleration_source
+            qdd = None if source == 'zero' else \
+                self._acceleration(msg, qd, served, source, now)
             h_e, fid = self.wrench.current(served, now, params.wrench_timeout)
             active = self.outputs.active(served, now)
-            estimate = served.estimate
-            has_efforts = len(msg.effort) == count
+            estimate = served.external_torques
+            efforts = len(msg.effort)
+            has_efforts = efforts == count
             # The estimate runs for a sample with efforts that an output reads it from,
             # or for contact detection, which runs whether anyone listens or not.
             estimating = has_efforts and (active.wants_estimate or estimate.detecting)
@@ -123,6 +140,10 @@ class SampleServer:
                              f'({stats.rejected_total} so far): {err} '
                              f'({stats.rejected[reason]} rejected as {reason})')
             return False
+        if efforts and not has_efforts:
+            self._partial_efforts(efforts, count)
+        if source == 'topic' and qdd is None:
+            self._without_reference(now, params.reference_timeout)
         over = served.limits.check(terms.tau)
         if over >= 0:
             self.log.warning('effort_limit', served.limits.over_text(over, terms.tau))
@@ -167,14 +188,38 @@ class SampleServer:
         self.last_state = (q, qd)
         return True
 
-    def _acceleration(self, msg, qd, served, source):
+    def _acceleration(self, msg: 'JointState', qd: Optional[NDArray[np.float64]],
+                      served: ServedModel, source: str,
+                      now: float) -> Optional[NDArray[np.float64]]:
         if source == 'topic':
-            return self.reference.current(served)
+            return self.reference.current(served, now, served.params.reference_timeout)
         stamp = msg.header.stamp
         t = stamp.sec + 1e-9 * stamp.nanosec
+        assert served.differentiator is not None  # configure() creates it
         return served.differentiator.update(t, np.zeros(served.model.n) if qd is None else qd)
 
-    def _efforts(self, effort, idx, count):
+    def _partial_efforts(self, efforts: int, count: int) -> None:
+        """Count and warn about a sample whose effort does not cover its names."""
+        stats = self.stats
+        stats.caveat('partial_effort')
+        self.log.warning('partial_effort', f'joint_states effort has {efforts} entries for '
+                         f'{count} names: read as no efforts, so no external-torque, contact '
+                         f'or payload estimate from it ({stats.caveats["partial_effort"]} '
+                         'such samples so far); publish one effort per name, or none')
+
+    def _without_reference(self, now: float, timeout: float) -> None:
+        """Count and warn about a topic-sourced sample served without a fresh reference."""
+        stats = self.stats
+        stats.caveat('without_reference')
+        age = self.reference.age(now)
+        why = ('no ~/reference_acceleration received yet' if age is None else
+               f'the last ~/reference_acceleration arrived {age:.3g} s ago (reference_timeout '
+               f'{timeout:g} s)')
+        self.log.warning('without_reference', f'acceleration_source is topic but {why}: '
+                         f'qdd = 0 ({stats.caveats["without_reference"]} samples so far)')
+
+    def _efforts(self, effort: 'array[float]', idx: NDArray[np.intp],
+                 count: int) -> Optional[NDArray[np.float64]]:
         """Return the sample's measured efforts in joint order, or None if it has none."""
         if len(effort) != count:
             return None  # no (or partial) efforts: nothing to estimate from

@@ -33,10 +33,10 @@ from trajectory_msgs.msg import JointTrajectory
 from inprocess import InProcessNode
 from inprocess import state
 from manip_dynamics import DynamicsModel
-from manip_dynamics.node.outputs import OUTPUTS
+from manip_dynamics.node.interface import OUTPUTS
 
 PANDA = [f'panda_joint{i}' for i in range(1, 8)]
-EXTRAS = [o.topic for o in OUTPUTS if o.topic != '~/torques']
+EXTRAS = [o.name for o in OUTPUTS if o.name != '~/torques']
 
 #: Two joints whose second link is a thin rod along y through both axes: B(q) is
 #: positive definite except at q2 = +-pi/2, where the rod lies along joint 1's axis.

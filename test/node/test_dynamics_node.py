@@ -45,7 +45,7 @@ from trajectory_msgs.msg import JointTrajectoryPoint
 
 from manip_dynamics import DynamicsModel
 from manip_dynamics import Friction
-from manip_dynamics.node.outputs import OUTPUTS
+from manip_dynamics.node.interface import OUTPUTS
 from ros_harness import joint_state
 from ros_harness import matrix
 from ros_harness import Session
@@ -70,7 +70,8 @@ def panda():
     """A Panda node with friction, the topic acceleration source and a long wrench timeout."""
     session = Session({'robot_model': 'panda', 'friction': {'viscous': VISCOUS,
                                                             'coulomb': COULOMB},
-                       'acceleration_source': 'topic', 'wrench_timeout': 30.0})
+                       'acceleration_source': 'topic', 'reference_timeout': 0.0,
+                       'wrench_timeout': 30.0})
     session.link(joint_state(PANDA, np.zeros(7)))
     yield session
     assert session.close() == 0
@@ -318,8 +319,9 @@ def all_finite(msg):
 
 #: The outputs the session does not listen to by default: switched on by a parameter,
 #: or published only for samples with efforts (or where a joint has an effort limit).
-OPTIONAL = [(o.topic[2:], o.msg_type) for o in OUTPUTS
-            if o.needs_efforts or o.enabled_by is not None or o.topic == '~/payload_capacity']
+OPTIONAL = [(o.name[2:], o.type) for o in OUTPUTS
+            if o.output.needs_efforts or o.output.enabled_by is not None
+            or o.name == '~/payload_capacity']
 
 
 def test_every_optional_output_crosses_dds(panda, core):

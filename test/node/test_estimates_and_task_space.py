@@ -33,7 +33,7 @@ from manip_dynamics import DynamicsModel
 from manip_dynamics import Friction
 from manip_dynamics.core.robot_model import urdf_from_file
 from manip_dynamics.core.robot_model import urdf_path_from_robot_name
-from manip_dynamics.node.outputs import OUTPUTS
+from manip_dynamics.node.interface import OUTPUTS
 from ros_harness import joint_state
 from ros_harness import matrix
 from ros_harness import wrench
@@ -47,9 +47,9 @@ def start(context, **parameters):
     """A Panda node with friction and the topic reference, every output subscribed."""
     values = {'robot_model': 'panda', 'friction__viscous': VISCOUS,
               'friction__coulomb': COULOMB, 'acceleration_source': 'topic',
-              'wrench_timeout': 60.0}
+              'reference_timeout': 0.0, 'wrench_timeout': 60.0}
     values.update(parameters)
-    return InProcessNode(context, subscribed=[o.topic for o in OUTPUTS], **values)
+    return InProcessNode(context, subscribed=[o.name for o in OUTPUTS], **values)
 
 
 def send_reference(node, qdd):

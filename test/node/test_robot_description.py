@@ -60,7 +60,8 @@ def test_a_new_robot_takes_over_everything_sized_for_the_model(context):
     """Topic mode: parameters get the model's values; a new robot drops the old state."""
     node = InProcessNode(context, subscribed=['~/external_torques'],
                          use_robot_description_topic=True, wrench_timeout=0.0,
-                         acceleration_source='topic', friction__viscous=[0.1] * 7)
+                         acceleration_source='topic', reference_timeout=0.0,
+                         friction__viscous=[0.1] * 7)
     log = node.record_log()
     try:
         node.description(PANDA_URDF)

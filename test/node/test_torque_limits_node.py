@@ -34,7 +34,7 @@ from checks import welded_urdf
 from inprocess import InProcessNode
 from manip_dynamics.core.robot_model import urdf_from_file
 from manip_dynamics.core.robot_model import urdf_path_from_robot_name
-from manip_dynamics.node.outputs import OUTPUTS
+from manip_dynamics.node.interface import OUTPUTS
 from ros_harness import joint_state
 
 PANDA = list(PANDA_ARM)
@@ -51,7 +51,7 @@ def start(context, **parameters):
     """A Panda node with every output subscribed."""
     values = {'robot_model': 'panda'}
     values.update(parameters)
-    return InProcessNode(context, subscribed=[o.topic for o in OUTPUTS], **values)
+    return InProcessNode(context, subscribed=[o.name for o in OUTPUTS], **values)
 
 
 def tau_reference(q, qd, mass=0.0):
