@@ -24,7 +24,7 @@ side by side in namespaces. Expected values come from the core (:class:`Dynamics
 itself checked against the seed's identities in test_dynamics.py) and, for the wrench
 term, from Pinocchio's Jacobian directly, so that a wrong sign, frame, joint order or
 layout in the node fails here. (The node's logic in-process: test_inputs.py and the
-others; start-up errors: test_start_up.py; signals: test_signals.py.)
+others; start-up errors: test_start_up.py; signals: test_clean_stop.py.)
 """
 
 import math
