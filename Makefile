@@ -10,7 +10,8 @@
 #   make identify         identification with no robot: excite, record and identify a simulated
 #                         arm whose dynamics differ from config/$(ROBOT).yaml (~2 min; identify_$(ROBOT)/)
 #   make bench            benchmarks, ~6 min: writes BENCHMARKS.md (BENCH_ARGS=--quick: ~2 min)
-#   make docs             regenerate the parameter table and config/reference.yaml from the schema
+#   make docs             regenerate the generated parts of the docs (parameters, interface)
+#                         and config/reference.yaml
 
 PYTHON ?= $(shell for p in python3.12 python3.11 python3; do \
             if $$p -c 'import sys; sys.exit(sys.version_info[:2] not in ((3, 11), (3, 12)))' >/dev/null 2>&1; then echo $$p; break; fi; done)
@@ -61,8 +62,10 @@ bench: $(STAMP)
 	BENCH_COMMAND='make bench$(if $(BENCH_ARGS), BENCH_ARGS="$(BENCH_ARGS)")' $(BIN)/python -m bench.run $(BENCH_ARGS)
 
 docs: $(STAMP)
-	$(BIN)/python -m manip_dynamics.node.parameter_docs --readme README.md \
+	$(BIN)/python -m manip_dynamics.node.parameter_docs --table doc/parameters.md \
 	    --reference config/reference.yaml
+	$(BIN)/python -m manip_dynamics.node.interface_docs --summary README.md \
+	    --details doc/interface.md
 
 lint: $(STAMP)
 	$(BIN)/python -m pytest test/test_flake8.py test/test_pep257.py test/test_copyright.py test/test_xmllint.py

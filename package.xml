@@ -22,6 +22,10 @@
   <exec_depend>example-robot-data</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- dynamics_plot, the reports; identification, trajectory retiming. cvxpy, clarabel,
+       rosbags and toppra have no rosdep key on Jazzy: doc/install.md installs them with pip. -->
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

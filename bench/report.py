@@ -18,13 +18,16 @@
 The targets and the explanation of missed ones are in :mod:`bench.targets`.
 """
 
+from bench.identify import rows as identify_rows
 from bench.targets import bounds
+from bench.targets import bounds_in_full
 from bench.targets import cpu_us
 from bench.targets import fmt
 from bench.targets import ok
 from bench.targets import phases_by
 from bench.targets import RATES
 from bench.targets import targets
+from bench.trajectory import rows as trajectory_rows
 
 SUBSCRIBED = {'all': 'every output', 'seed': "the seed's outputs", 'torques': 'only ~/torques'}
 
@@ -394,6 +397,39 @@ def _process_profile(results, add):
         add('')
 
 
+def _trajectory(results, add):
+    traj = results.get('trajectory')
+    if not traj:
+        return
+    add('## Trajectories (`~/trajectory`, dynamics_trajectory)')
+    add('')
+    add('`bench/trajectory.py`: efforts + check of a rest-to-rest Panda move with friction and a '
+        '5 kg payload, against a bare `pinocchio.rnea` loop over the same points in the same '
+        'run; TOPP-RA retiming times and its durations against the uniform stretch; a '
+        'dynamics_node fed joint_states at 1 kHz while 5000-point trajectories arrive on '
+        '`~/trajectory`, the pause counted on its ~/torques.')
+    add('')
+    for line in trajectory_rows(traj):
+        add(f'- {line}')
+    add('')
+
+
+def _identify(results, add):
+    ident = results.get('identify')
+    if not ident:
+        return
+    add('## Identification (dynamics_identify)')
+    add('')
+    add(f"`bench/identify.py`: `{ident['command']}` run as a subprocess (imports included) on "
+        'bags of the simulated Panda of `make identify` written at 1 kHz; wall time, CPU '
+        'time and peak RSS of that process (`os.wait4`). The anchor is the figure issue #18 '
+        'gives for FIGAROH on the same kind of data, not measured here.')
+    add('')
+    for line in identify_rows(ident):
+        add(f'- {line}')
+    add('')
+
+
 def render(results, command):
     """Return the Markdown report."""
     lines = []
@@ -407,4 +443,7 @@ def render(results, command):
     _scaling(results, add)
     _executors(results, add)
     _process_profile(results, add)
+    _trajectory(results, add)
+    _identify(results, add)
+    bounds_in_full(results, add)
     return '\n'.join(lines).rstrip() + '\n'

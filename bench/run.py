@@ -31,7 +31,9 @@ import tempfile
 import time
 
 from bench import compute
+from bench import identify
 from bench import latency
+from bench import trajectory
 from bench.common import isolate
 from bench.common import machine
 from bench.common import REPO
@@ -58,6 +60,10 @@ def main():
         results['compute'] = compute.run(args.quick)
         print('latency benchmarks ...', flush=True)
         results['latency'] = latency.run(args.quick)
+        print('trajectory benchmarks ...', flush=True)
+        results['trajectory'] = trajectory.run(args.quick)
+        print('identification benchmarks ...', flush=True)
+        results['identify'] = identify.run(args.quick)
         results['load_end'] = os.getloadavg()
         results['seconds'] = time.monotonic() - start
         results['command'] = (os.environ.get('BENCH_COMMAND')

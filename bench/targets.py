@@ -157,6 +157,8 @@ def targets(results, add):
     add('|---|---|---|')
     _compute_targets(results, add)
     _latency_targets(results, add)
+    _trajectory_targets(results, add)
+    _identify_targets(results, add)
     node1k = phases_by(results, 'node', 1000.0)
     if ok(node1k):
         cpu = node1k['cpu_percent']
@@ -167,6 +169,50 @@ def targets(results, add):
         add(f'| RSS flat at 1 kHz | {rss["start"] / 1024:.1f} → {rss["end"] / 1024:.1f} MiB '
             f'({rss["growth"]:+d} KiB in {lat["duration"]:.0f} s) | {verdict(flat)} |')
     add('')
+
+
+#: Issue #19: efforts + check throughput [points/s], worst ~/torques pause [ms], outputs [s].
+TRAJECTORY_POINTS_PER_S = 50000.0
+TRAJECTORY_PAUSE_MS = 50.0
+TRAJECTORY_OUTPUTS_S = 5.0
+
+
+def _trajectory_targets(results, add):
+    traj = results.get('trajectory')
+    if not traj:
+        return
+    for r in traj['throughput']:
+        rate, ratio = r['points_per_s'], r['ratio_to_rnea_loop']
+        add(f'| trajectory efforts + check ≥ {TRAJECTORY_POINTS_PER_S:,.0f} points/s (Panda, '
+            f'{r["points"]} points, sign_epsilon {r["sign_epsilon"]:g}) | {rate:,.0f} points/s, '
+            f'{ratio:.2f}× a bare `rnea` loop | {verdict(rate >= TRAJECTORY_POINTS_PER_S)} |')
+    for r in traj['pause']:
+        pause, after = r['worst_pause_ms'], max(r['outputs_after_ms']) / 1e3
+        over = f'{pause - TRAJECTORY_PAUSE_MS:.0f} ms over'
+        add(f'| ~/torques pauses ≤ {TRAJECTORY_PAUSE_MS:.0f} ms at 1 kHz while '
+            f'{r["points"]}-point trajectories are processed ({r["retiming"]}) | '
+            f'{pause:.1f} ms (worst gap without one {r["worst_quiet_gap_ms"]:.1f} ms) | '
+            f'{verdict(pause <= TRAJECTORY_PAUSE_MS, over)} |')
+        add(f'| trajectory outputs within {TRAJECTORY_OUTPUTS_S:.0f} s ({r["retiming"]}) | '
+            f'{after:.2f} s at most | {verdict(after <= TRAJECTORY_OUTPUTS_S)} |')
+
+
+def _identify_targets(results, add):
+    ident = results.get('identify')
+    if not ident:
+        return
+    target, anchor = ident['target'], ident['anchor']
+    for r in ident['rows']:
+        fast = r['seconds'] <= target['seconds']
+        small = r['peak_rss_mb'] <= target['peak_rss_mb']
+        what = 'identifies in' if r['messages'] <= 60000 else 'bounded memory for'
+        time_part = (f" ≤ {target['seconds']:.0f} s" if r['messages'] <= 60000 else '')
+        add(f"| dynamics_identify{time_part}, peak RSS ≤ {target['peak_rss_mb']:.0f} MB "
+            f"({what} a bag of {r['bag']}; {anchor['tool']}: {anchor['seconds']} s, "
+            f"{anchor['peak_rss_mb']:.0f} MB) | {r['seconds']:.1f} s ({r['user_s']:.1f} s CPU), "
+            f"{r['peak_rss_mb']:.0f} MB; held-out error {r['error_nominal_pct']:.2f} % → "
+            f"{r['error_identified_pct']:.3f} % | "
+            f"{verdict((fast or r['messages'] > 60000) and small)} |")
 
 
 def _compute_bounds(results, text):
@@ -399,13 +445,39 @@ def _torques_median(results):
 
 
 def bounds(results, add):
-    """Explain what bounds each figure that misses its target, with this run's numbers."""
-    text = []
-    _compute_bounds(results, text)
-    _latency_bounds(results, text)
+    """Add one short note per figure that misses its target (its detail comes last)."""
+    text = _bound_texts(results)
     if text:
-        add('## What bounds the figures that miss their targets')
+        add("Notes on the misses (the whole analysis, with this run's numbers, is the last "
+            'section):')
+        add('')
+        for line in text:
+            add(_short(line))
+        add('')
+
+
+def bounds_in_full(results, add):
+    """Explain what bounds each figure that misses its target, with this run's numbers."""
+    text = _bound_texts(results)
+    if text:
+        add('## What bounds the figures that miss their targets, in full')
         add('')
         for line in text:
             add(line)
         add('')
+
+
+def _bound_texts(results):
+    text = []
+    _compute_bounds(results, text)
+    _latency_bounds(results, text)
+    return text
+
+
+def _short(line):
+    """Return a bound's label and figures and its first sentence after them."""
+    head, sep, rest = line.partition('): ')
+    if not sep:
+        return line
+    sentence = rest.split('. ', 1)[0].rstrip('.')
+    return f'{head}): {sentence}.'

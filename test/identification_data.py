@@ -69,7 +69,7 @@ def bag(path, seed=1, duration=30.0, rate=500.0, noise=True, motion_seed=3, **op
 
 def held_out_motion(model, duration=8.0, rate=100.0):
     """Return (q, qd, qdd) of a motion unlike the excitation (sinusoids), exactly."""
-    from manip_dynamics.tools.trajectory import SinusoidTrajectory
+    from manip_dynamics.tools.demo_motion import SinusoidTrajectory
 
     trajectory = SinusoidTrajectory.from_model(model, fill=0.5, max_amplitude=0.8,
                                                frequency=0.15)

@@ -35,7 +35,7 @@ tour into what dynamics_node's payload feed hands the estimator: 10 ms averages 
 their inverse-dynamics residuals (acceleration_source zero).
 
 Run as a script, it estimates the payload over several seeds and hold durations and
-prints the errors (the figures of doc/payload_estimation.md)::
+prints the errors (the figures of doc/payload.md)::
 
     python test/payload_pd_arm.py --seeds 12 --holds 1.0 1.2 2.0
 """

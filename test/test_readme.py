@@ -37,10 +37,10 @@ from manip_dynamics.node import validators
 from manip_dynamics.node.config import load_config
 from manip_dynamics.node.dynamics_node import DynamicsNode
 from manip_dynamics.node.parameter_docs import generate_parameter_library
-from manip_dynamics.node.parameter_docs import README_BEGIN
-from manip_dynamics.node.parameter_docs import README_END
-from manip_dynamics.node.parameter_docs import readme_table
+from manip_dynamics.node.parameter_docs import parameter_table
 from manip_dynamics.node.parameter_docs import reference_config
+from manip_dynamics.node.parameter_docs import TABLE_BEGIN
+from manip_dynamics.node.parameter_docs import TABLE_END
 from manip_dynamics.node.parameters import PARAMETER_TYPES
 from manip_dynamics.node.schema import Schema
 from manip_dynamics.node.validators import resolve_default
@@ -127,11 +127,11 @@ def test_parameter_table_is_generated_from_the_schema():
     """The README table is exactly what the schema renders: names, types, defaults, units,
     ranges, access and descriptions cannot drift (regenerate with `make docs`)."""
     section = readme_section('Parameters')
-    table = readme_table(SCHEMA)
+    table = parameter_table(SCHEMA)
     assert table in section, (
         'README parameter table differs from the schema; run `make docs`:\n'
         + '\n'.join(difflib.unified_diff(
-            section[section.find(README_BEGIN):section.find(README_END) + len(README_END)]
+            section[section.find(TABLE_BEGIN):section.find(TABLE_END) + len(TABLE_END)]
             .splitlines(), table.splitlines(), 'README', 'schema', lineterm='')))
     names = {row[0].strip('`') for row in table_rows(section)}
     assert names == {spec.name for spec in SCHEMA.specs}

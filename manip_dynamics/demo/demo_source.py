@@ -17,7 +17,7 @@
 
 Publishes sensor_msgs/JointState on ``joint_states`` at ``--rate`` Hz
 (default 500): every joint of the model follows the sum of sinusoids of
-:class:`manip_dynamics.tools.trajectory.SinusoidTrajectory`, strictly inside its
+:class:`manip_dynamics.tools.demo_motion.SinusoidTrajectory`, strictly inside its
 position limits, with ``velocity`` the analytic derivative of ``position``.
 Sample k is stamped with the time it describes, start + k / rate, taken
 from the node's clock, so a consumer's ``now - header.stamp`` is its latency.
@@ -29,7 +29,7 @@ rate actually achieved is checked every few seconds and a shortfall logged.
 
 It also publishes geometry_msgs/WrenchStamped on ``<node>/external_wrench``
 (``--node``, default ``dynamics_node``, i.e. ``/dynamics_node/external_wrench``
-in the root namespace): :data:`~manip_dynamics.tools.trajectory.SAMPLE_WRENCH` in the
+in the root namespace): :data:`~manip_dynamics.tools.demo_motion.SAMPLE_WRENCH` in the
 model's base frame for ``--wrench-on`` seconds, then zeros for
 ``--wrench-off`` seconds, and so on.
 
@@ -87,9 +87,9 @@ from manip_dynamics.node.params_files import node_fqn
 from manip_dynamics.node.runtime import run_node
 from manip_dynamics.node.runtime import spin
 from manip_dynamics.node.runtime import tool_main
-from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
-from manip_dynamics.tools.trajectory import SinusoidTrajectory
-from manip_dynamics.tools.trajectory import wrench_is_on
+from manip_dynamics.tools.demo_motion import SAMPLE_WRENCH
+from manip_dynamics.tools.demo_motion import SinusoidTrajectory
+from manip_dynamics.tools.demo_motion import wrench_is_on
 
 NODE_NAME = 'demo_joint_states'
 #: Most samples published in one timer callback when catching up.

@@ -62,7 +62,7 @@ def truth_check(config: List[str], identified: str, seed: int) -> str:
     from manip_dynamics.demo.simulated_arm import NO_NOISE
     from manip_dynamics.demo.simulated_arm import SimulatedArm
     from manip_dynamics.node.config import load_config
-    from manip_dynamics.tools.trajectory import SinusoidTrajectory
+    from manip_dynamics.tools.demo_motion import SinusoidTrajectory
 
     arm = SimulatedArm(config, seed=seed, noise=NO_NOISE)
     nominal = load_config(config)

@@ -48,7 +48,7 @@ def push_is_on(t, on=2.0, off=2.0):
     """Say whether the unannounced push acts at time t [s]: the middle of each off phase.
 
     The known wrench is on for ``on`` seconds, then off for ``off`` seconds (see
-    :func:`~manip_dynamics.tools.trajectory.wrench_is_on`); the push acts from a quarter
+    :func:`~manip_dynamics.tools.demo_motion.wrench_is_on`); the push acts from a quarter
     to three quarters of every off phase, so it never overlaps the known wrench.
     """
     if off <= 0.0:

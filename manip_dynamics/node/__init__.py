@@ -14,6 +14,6 @@
 
 """dynamics_node: the ROS 2 node that serves :mod:`manip_dynamics.core`.
 
-Each module owns one job (the README's "Code map" lists them); only this package and
+Each module owns one job (doc/architecture.md lists them); only this package and
 :mod:`manip_dynamics.demo` import rclpy. Importing the package imports nothing.
 """

@@ -34,7 +34,7 @@ services and hands each callback to the module that owns the job:
 * :mod:`~manip_dynamics.node.diagnostics`: warnings, staleness, /diagnostics;
 * :mod:`~manip_dynamics.node.runtime`: the process (main, spin, signals, exit codes).
 
-The topic and parameter contract is documented in the README (its tables are checked
+The topic and parameter contract is documented in doc/ (its tables are checked
 against this node and generated from the schema).
 """
 

@@ -19,8 +19,12 @@ comments (``make docs``), so that no topic, type, QoS or meaning can drift from 
 node creates; tests check they are current.
 """
 
+import argparse
 import re
+import sys
 from typing import Iterable
+from typing import List
+from typing import Optional
 
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
@@ -99,3 +103,21 @@ def rewrite(path: str, part: str) -> bool:
         with open(path, 'w', encoding='utf-8') as stream:
             stream.write(new)
     return new != text
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Rewrite the generated interface tables and details (``make docs``)."""
+    parser = argparse.ArgumentParser(prog='python -m manip_dynamics.node.interface_docs',
+                                     description=__doc__.split('\n')[0])
+    parser.add_argument('--summary', help='rewrite the compact tables of this file (README.md)')
+    parser.add_argument('--details', help='rewrite the details of this file (doc/interface.md)')
+    args = parser.parse_args(argv)
+    for part, path in (('summary', args.summary), ('details', args.details)):
+        if path:
+            changed = rewrite(path, part)
+            print(f'{path}: interface {part} {"rewritten" if changed else "up to date"}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

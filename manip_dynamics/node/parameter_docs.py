@@ -12,11 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The parameter schema for people: the README's table and generate_parameter_library's YAML.
+"""The parameter schema for people: its table, config/reference.yaml, the library's YAML.
 
 ::
 
-    python -m manip_dynamics.node.parameter_docs --readme README.md \
+    python -m manip_dynamics.node.parameter_docs --table doc/parameters.md \
         --reference config/reference.yaml                               # `make docs`
     python -m manip_dynamics.node.parameter_docs --generate-parameter-library
 
@@ -43,9 +43,9 @@ from manip_dynamics.node.schema import ParameterSpec
 from manip_dynamics.node.schema import Schema
 from manip_dynamics.node.schema import Value
 
-README_BEGIN = '<!-- parameter table: generated from manip_dynamics/node/' \
+TABLE_BEGIN = '<!-- parameter table: generated from manip_dynamics/node/' \
     'dynamics_node_parameters.yaml by `make docs`; do not edit by hand -->'
-README_END = '<!-- end of the generated parameter table -->'
+TABLE_END = '<!-- end of the generated parameter table -->'
 
 
 def _type_cell(spec: ParameterSpec) -> str:
@@ -79,7 +79,7 @@ def _default_cell(spec: ParameterSpec) -> str:
 
 
 def allowed_text(spec: ParameterSpec) -> str:
-    """Return what values a parameter allows, in words (the README's "allowed" column)."""
+    """Return what values a parameter allows, in words (the table's "allowed" column)."""
     parts: list[str] = []
     for key, args in spec.validation:
         if key.startswith(CUSTOM_PREFIX):
@@ -103,8 +103,8 @@ def allowed_text(spec: ParameterSpec) -> str:
     return '; '.join(p for p in parts if p) or 'any'
 
 
-def readme_rows(schema: Schema) -> list[str]:
-    """Return the README parameter table rows (without the header), one per parameter."""
+def parameter_rows(schema: Schema) -> list[str]:
+    """Return the parameter table rows (without the header), one per parameter."""
     rows: list[str] = []
     for spec in schema.specs:
         rows.append('| ' + ' | '.join([
@@ -114,21 +114,21 @@ def readme_rows(schema: Schema) -> list[str]:
     return rows
 
 
-def readme_table(schema: Schema) -> str:
-    """Return the whole generated README parameter table, markers included."""
-    return '\n'.join([README_BEGIN,
+def parameter_table(schema: Schema) -> str:
+    """Return the whole generated parameter table, markers included."""
+    return '\n'.join([TABLE_BEGIN,
                       '| parameter | type | default | unit | allowed | access | description |',
-                      '|---|---|---|---|---|---|---|'] + readme_rows(schema) + [README_END])
+                      '|---|---|---|---|---|---|---|'] + parameter_rows(schema) + [TABLE_END])
 
 
-def rewrite_readme(path: str, schema: Schema) -> bool:
-    """Replace the generated table of the README at ``path``; return True if it changed."""
+def rewrite_table(path: str, schema: Schema) -> bool:
+    """Replace the generated parameter table of the Markdown file ``path``; say if it changed."""
     with open(path, encoding='utf-8') as stream:
         text = stream.read()
-    pattern = re.compile(re.escape(README_BEGIN) + '.*?' + re.escape(README_END), re.S)
+    pattern = re.compile(re.escape(TABLE_BEGIN) + '.*?' + re.escape(TABLE_END), re.S)
     if not pattern.search(text):
         raise ConfigurationError(f'{path}: no generated parameter table markers')
-    new = pattern.sub(lambda m: readme_table(schema), text)
+    new = pattern.sub(lambda m: parameter_table(schema), text)
     if new != text:
         with open(path, 'w', encoding='utf-8') as stream:
             stream.write(new)
@@ -228,18 +228,19 @@ def generate_parameter_library(schema: Schema) -> dict[str, Any]:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Rewrite the README table or print the generate_parameter_library YAML."""
+    """Rewrite the parameter table and reference config, or print the library YAML."""
     parser = argparse.ArgumentParser(prog='python -m manip_dynamics.node.parameter_docs',
                                      description=__doc__.split('\n')[0])
-    parser.add_argument('--readme', help='rewrite the parameter table of this README')
+    parser.add_argument('--table', help='rewrite the generated parameter table of this '
+                        'Markdown file (doc/parameters.md)')
     parser.add_argument('--reference', help='rewrite this generated reference params file')
     parser.add_argument('--generate-parameter-library', action='store_true',
                         help="print the schema in generate_parameter_library's syntax")
     args = parser.parse_args(argv)
     schema = Schema()
-    if args.readme:
-        changed = rewrite_readme(args.readme, schema)
-        print(f'{args.readme}: parameter table {"rewritten" if changed else "up to date"}')
+    if args.table:
+        changed = rewrite_table(args.table, schema)
+        print(f'{args.table}: parameter table {"rewritten" if changed else "up to date"}')
     if args.reference:
         changed = rewrite_file(args.reference, reference_config(schema))
         print(f'{args.reference}: {"rewritten" if changed else "up to date"}')

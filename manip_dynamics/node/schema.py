@@ -19,7 +19,7 @@ plus a ``unit`` key) into one :class:`ParameterSpec` per parameter, runs the val
 (the library's built-in ones here, ``manip_dynamics::*`` ones from
 :mod:`manip_dynamics.node.validators`), and builds the typed, frozen snapshot the node
 reads (:meth:`Schema.snapshot`). :mod:`manip_dynamics.node.parameter_docs` renders it
-for the README and in the library's own syntax.
+for doc/parameters.md and in the library's own syntax.
 """
 
 import dataclasses

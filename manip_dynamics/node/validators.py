@@ -17,7 +17,7 @@
 Checks that generate_parameter_library's built-in validators cannot express, because
 they depend on the loaded model (the number of joints, their names, its frames) or on
 several parameters at once (a payload's mass, CoM and inertia). Each one is a
-:class:`Validator`: the check, the text the README's "allowed" column shows, and what an
+:class:`Validator`: the check, the text the parameter table's "allowed" column shows, and what an
 empty default stands for (resolved from the model when the parameter is declared).
 Where the core already checks a value (the model loader checks joint and frame names),
 the validator documents it and leaves the check to the core: one home for each check.
@@ -56,7 +56,7 @@ class Validator(NamedTuple):
 
     Attributes:
         check: f(name, value, context) -> an error text, or None when valid.
-        doc: What the README's "allowed" column says.
+        doc: What the parameter table's "allowed" column says.
         default: What an empty default value stands for ('' if nothing).
         resolve: f(model) -> the value an empty default resolves to once the model is
             loaded, or None to keep the empty default.

@@ -67,11 +67,11 @@ from manip_dynamics.tools.arguments import finite
 from manip_dynamics.tools.arguments import in_range
 from manip_dynamics.tools.arguments import positive
 from manip_dynamics.tools.arguments import ros_name
+from manip_dynamics.tools.demo_motion import SAMPLE_WRENCH
+from manip_dynamics.tools.demo_motion import SinusoidTrajectory
+from manip_dynamics.tools.demo_motion import wrench_is_on
 from manip_dynamics.tools.figures import finish_grid
 from manip_dynamics.tools.figures import joint_grid
-from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
-from manip_dynamics.tools.trajectory import SinusoidTrajectory
-from manip_dynamics.tools.trajectory import wrench_is_on
 
 #: The contributions of tau, in plotting order: (data key, label, colour).
 TERMS = (

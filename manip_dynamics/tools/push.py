@@ -20,7 +20,7 @@ forward dynamics (Pinocchio's ABA) with the model's friction, integrated by RK4 
 
     tau = g(q) + B(q) (w^2 (q_d - q) + 2 w (qd_d - qd)),
 
-that tracks a smooth :class:`~manip_dynamics.tools.trajectory.SinusoidTrajectory`, so
+that tracks a smooth :class:`~manip_dynamics.tools.demo_motion.SinusoidTrajectory`, so
 the arm accelerates all the time; between the ``pushes`` stamps the end effector exerts
 ``wrench`` h_e (base axes) on the environment. The "measured" torque of a sample is the
 commanded torque at its stamp. From the samples alone (stamp, qd, tau_meas and the model's
@@ -37,10 +37,10 @@ import numpy as np
 from manip_dynamics.core.contact import ContactDetector
 from manip_dynamics.core.estimation import external_torques
 from manip_dynamics.core.observer import MomentumObserver
+from manip_dynamics.tools.demo_motion import SAMPLE_WRENCH
+from manip_dynamics.tools.demo_motion import SinusoidTrajectory
 from manip_dynamics.tools.figures import finish_grid
 from manip_dynamics.tools.figures import joint_grid
-from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
-from manip_dynamics.tools.trajectory import SinusoidTrajectory
 
 #: Default push: (on, off) stamps [s].
 PUSHES = ((1.0, 2.0),)

@@ -42,8 +42,8 @@ from manip_dynamics import DynamicsModel
 from manip_dynamics import Friction
 from manip_dynamics.core.contact import ContactDetector
 from manip_dynamics.core.observer import MomentumObserver
-from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
-from manip_dynamics.tools.trajectory import SinusoidTrajectory
+from manip_dynamics.tools.demo_motion import SAMPLE_WRENCH
+from manip_dynamics.tools.demo_motion import SinusoidTrajectory
 
 DT = 1e-3            # sample and integration step [s]
 GAIN = 50.0          # K_O [1/s]: time constant 20 ms

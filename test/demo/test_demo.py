@@ -49,7 +49,7 @@ from manip_dynamics import DynamicsModel
 from manip_dynamics.demo import launcher as demo_launcher
 from manip_dynamics.demo.plant import DemoEfforts
 from manip_dynamics.tools import plot
-from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
+from manip_dynamics.tools.demo_motion import SAMPLE_WRENCH
 from ros_harness import Probe
 
 MODULES = {'demo_joint_states': 'manip_dynamics.demo.demo_source',

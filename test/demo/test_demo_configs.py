@@ -37,9 +37,9 @@ import yaml
 from manip_dynamics.demo import launcher as demo_launcher
 from manip_dynamics.demo.plant import DemoEfforts
 from manip_dynamics.node.config import load_config
-from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
-from manip_dynamics.tools.trajectory import SinusoidTrajectory
-from manip_dynamics.tools.trajectory import wrench_is_on
+from manip_dynamics.tools.demo_motion import SAMPLE_WRENCH
+from manip_dynamics.tools.demo_motion import SinusoidTrajectory
+from manip_dynamics.tools.demo_motion import wrench_is_on
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 

@@ -41,7 +41,7 @@ from checks import assert_allclose
 from manip_dynamics import DynamicsModel
 from manip_dynamics import Friction
 from manip_dynamics.tools import push
-from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
+from manip_dynamics.tools.demo_motion import SAMPLE_WRENCH
 
 GAIN = 50.0                 # the node's default K_O [1/s]
 DISCRETISATION = 5e-3       # allowed |observer - truth| in free motion [N·m]

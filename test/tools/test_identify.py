@@ -157,7 +157,7 @@ def phantom(config, seconds=4.0, rate=250.0, gain=50.0, noise=True):
     measured by its noisy sensors or exactly; the observer (the node's default gain)
     uses ``config``'s model.
     """
-    from manip_dynamics.tools.trajectory import SinusoidTrajectory
+    from manip_dynamics.tools.demo_motion import SinusoidTrajectory
 
     trajectory = SinusoidTrajectory.from_model(config.model, fill=0.5, max_amplitude=0.8,
                                                frequency=0.15)

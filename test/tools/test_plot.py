@@ -34,8 +34,8 @@ from checks import assert_allclose
 from manip_dynamics import DynamicsModel
 from manip_dynamics import Friction
 from manip_dynamics.tools import plot
-from manip_dynamics.tools.trajectory import SAMPLE_WRENCH
-from manip_dynamics.tools.trajectory import SinusoidTrajectory
+from manip_dynamics.tools.demo_motion import SAMPLE_WRENCH
+from manip_dynamics.tools.demo_motion import SinusoidTrajectory
 
 TERM_KEYS = [key for key, _, _ in plot.TERMS]
 

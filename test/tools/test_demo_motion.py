@@ -13,7 +13,7 @@
 # limitations under the License.
 
 
-"""Tests of tools.trajectory: the demo motion stays inside limits, qd is its derivative.
+"""Tests of tools.demo_motion: the demo motion stays inside limits, qd is its derivative.
 
 qd and qdd are compared with central finite differences of q, and the
 limits with each model's own position limits, for both shipped robots and
@@ -25,8 +25,8 @@ import pytest
 
 from checks import assert_allclose
 from manip_dynamics import DynamicsModel
-from manip_dynamics.tools.trajectory import SinusoidTrajectory
-from manip_dynamics.tools.trajectory import wrench_is_on
+from manip_dynamics.tools.demo_motion import SinusoidTrajectory
+from manip_dynamics.tools.demo_motion import wrench_is_on
 
 T = np.linspace(0.0, 120.0, 24001)
 

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 
-"""Excitation for demos and plots: a smooth joint motion and a switched wrench.
+"""The demos' and plots' motion: a smooth joint motion and a switched wrench.
 
 Each joint follows a sum of sinusoids about the middle of its range,
 
