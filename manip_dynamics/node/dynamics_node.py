@@ -160,7 +160,7 @@ class DynamicsNode(Node):
             self._log_ready(served)
             self.payload.publish(served)
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         """Stop the trajectory worker, then destroy the node."""
         trajectory = getattr(self, 'trajectory', None)
         if trajectory is not None:  # None: the constructor failed before creating it

@@ -39,10 +39,13 @@ from typing import Dict
 from typing import List
 from typing import Optional
 from typing import Sequence
+from typing import Set
 from typing import Tuple
 from typing import Union
 
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 
 from manip_dynamics.core.trajectory.assessment import Assessment
 from manip_dynamics.core.trajectory.points import from_points
@@ -53,7 +56,10 @@ POINT_ARRAYS = ('positions', 'velocities', 'accelerations', 'effort')
 #: Nanoseconds per second.
 NS = 1_000_000_000
 
-PointArrays = Union[np.ndarray, List[np.ndarray]]
+#: One point array of a message: (N, m) when every point has m values, else N 1-D arrays.
+PointArrays = Union[NDArray[np.float64], List[NDArray[np.float64]]]
+#: A count or a time per point.
+Integers = NDArray[np.int64]
 
 
 class WireError(ValueError):
@@ -80,8 +86,8 @@ class WireTrajectory:
     velocities: PointArrays
     accelerations: PointArrays
     effort: PointArrays
-    sec: np.ndarray
-    nanosec: np.ndarray
+    sec: Integers
+    nanosec: Integers
 
     @property
     def points(self) -> int:
@@ -89,7 +95,7 @@ class WireTrajectory:
         return int(self.sec.size)
 
     @property
-    def times(self) -> np.ndarray:
+    def times(self) -> NDArray[np.float64]:
         """time_from_start of each point [s]."""
         return self.sec.astype(float) + self.nanosec.astype(float) * 1e-9
 
@@ -107,17 +113,17 @@ class WireTrajectory:
                 'joint_names': list(self.joint_names), 'points': points}
 
 
-def durations(t: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+def durations(t: ArrayLike) -> Tuple[Integers, Integers]:
     """Return (sec, nanosec) of times t [s], rounded to the nanosecond."""
     ns = np.round(np.asarray(t, dtype=float) * NS).astype(np.int64)
     return ns // NS, ns % NS
 
 
 def build(stamp: Tuple[int, int], frame_id: str, joint_names: Sequence[str],
-          positions: np.ndarray, velocities: np.ndarray, accelerations: np.ndarray,
-          effort: np.ndarray, sec: np.ndarray, nanosec: np.ndarray) -> WireTrajectory:
+          positions: ArrayLike, velocities: ArrayLike, accelerations: ArrayLike,
+          effort: ArrayLike, sec: ArrayLike, nanosec: ArrayLike) -> WireTrajectory:
     """Return a WireTrajectory of (N, n) arrays (copies in C order)."""
-    def array(x):
+    def array(x: ArrayLike) -> NDArray[np.float64]:
         return np.ascontiguousarray(x, dtype=float)
 
     return WireTrajectory((int(stamp[0]), int(stamp[1])), frame_id, list(joint_names),
@@ -141,7 +147,7 @@ class _Reader:
         self.buffer = memoryview(data)[4:]
         self.pos = 0
 
-    def align(self, size: int):
+    def align(self, size: int) -> None:
         self.pos += (-self.pos) % size
 
     def u32(self) -> int:
@@ -164,7 +170,7 @@ class _Reader:
         self.pos += length
         return text
 
-    def doubles(self) -> np.ndarray:
+    def doubles(self) -> NDArray[np.float64]:
         count = self.u32()
         if count == 0:
             return np.zeros(0)
@@ -208,11 +214,12 @@ def decode(data: bytes) -> WireTrajectory:
     count = _count(r, 12)
     start = r.pos
     uniform = _uniform_points(r, count) if count else None
+    arrays: Sequence[PointArrays]
     if uniform is not None:
         arrays, secs, nsecs = uniform
     else:
         r.pos = start
-        rows: List[List[np.ndarray]] = [[] for _ in POINT_ARRAYS]
+        rows: List[List[NDArray[np.float64]]] = [[] for _ in POINT_ARRAYS]
         secs, nsecs = np.zeros(count, np.int64), np.zeros(count, np.int64)
         for i in range(count):
             for rows_of in rows:
@@ -224,8 +231,8 @@ def decode(data: bytes) -> WireTrajectory:
 
 
 def _assembled(stamp: Tuple[int, int], frame_id: str, names: List[str],
-               arrays: Sequence[PointArrays], secs: np.ndarray,
-               nsecs: np.ndarray) -> WireTrajectory:
+               arrays: Sequence[PointArrays], secs: Integers,
+               nsecs: Integers) -> WireTrajectory:
     positions, velocities, accelerations, effort = arrays
     return WireTrajectory(stamp, frame_id, names, positions, velocities, accelerations,
                           effort, secs, nsecs)
@@ -239,13 +246,13 @@ def _count(r: _Reader, least_bytes: int) -> int:
     return count
 
 
-def _stacked(rows: List[np.ndarray]) -> PointArrays:
+def _stacked(rows: List[NDArray[np.float64]]) -> PointArrays:
     if rows and all(row.size == rows[0].size for row in rows):
         return np.array(rows, dtype=float).reshape(len(rows), rows[0].size)
     return rows
 
 
-def _record_starts(first: int, count: int, counts: Sequence[int]) -> np.ndarray:
+def _record_starts(first: int, count: int, counts: Sequence[int]) -> Integers:
     """Return each point's start offset (a point's layout depends on its start mod 8)."""
     length = {residue: _point_layout(residue, counts)[2] - residue for residue in (0, 4)}
     starts = np.empty(count, np.int64)
@@ -256,7 +263,7 @@ def _record_starts(first: int, count: int, counts: Sequence[int]) -> np.ndarray:
     return starts
 
 
-def _fields(starts: np.ndarray, counts: Sequence[int]) -> Tuple[np.ndarray, np.ndarray]:
+def _fields(starts: Integers, counts: Sequence[int]) -> Tuple[Integers, Integers]:
     """Return per point the offsets of its 4 counts and time (N, 5) and its data (N, 4)."""
     count_at = np.empty((starts.size, 5), np.int64)
     data_at = np.empty((starts.size, 4), np.int64)
@@ -268,12 +275,13 @@ def _fields(starts: np.ndarray, counts: Sequence[int]) -> Tuple[np.ndarray, np.n
     return count_at, data_at
 
 
-def _bytes_at(offsets: np.ndarray, width: int) -> np.ndarray:
+def _bytes_at(offsets: Integers, width: int) -> Integers:
     """Return the byte indices (..., width) of ``width`` bytes at each offset."""
     return offsets[..., None] + np.arange(width)
 
 
-def _uniform_points(r: _Reader, count: int):
+def _uniform_points(r: _Reader, count: int) \
+        -> Optional[Tuple[List[NDArray[np.float64]], Integers, Integers]]:
     """Read the points by array indexing if they all have the first one's lengths."""
     first = r.pos
     counts = []
@@ -303,25 +311,25 @@ def _uniform_points(r: _Reader, count: int):
 
 
 class _Writer:
-    def __init__(self):
+    def __init__(self) -> None:
         self.parts: List[bytes] = [b'\x00\x01\x00\x00']
         self.pos = 0
 
-    def pad(self, size: int):
+    def pad(self, size: int) -> None:
         gap = (-self.pos) % size
         if gap:
             self.parts.append(b'\x00' * gap)
             self.pos += gap
 
-    def raw(self, data: bytes):
+    def raw(self, data: bytes) -> None:
         self.parts.append(data)
         self.pos += len(data)
 
-    def u32(self, value: int):
+    def u32(self, value: int) -> None:
         self.pad(4)
         self.raw(struct.pack('<I', value & 0xFFFFFFFF))
 
-    def string(self, text: str):
+    def string(self, text: str) -> None:
         data = text.encode('utf-8') + b'\x00'
         self.u32(len(data))
         self.raw(data)
@@ -393,7 +401,7 @@ def from_yaml_dict(data: Any) -> WireTrajectory:
     points = data.get('points') or []
     if not isinstance(points, list):
         raise WireError('points: expected a list')
-    rows: List[List[np.ndarray]] = [[] for _ in POINT_ARRAYS]
+    rows: List[List[NDArray[np.float64]]] = [[] for _ in POINT_ARRAYS]
     secs, nsecs = np.zeros(len(points), np.int64), np.zeros(len(points), np.int64)
     for i, point in enumerate(points):
         where = f'points[{i}]'
@@ -413,7 +421,7 @@ def from_yaml_dict(data: Any) -> WireTrajectory:
                       [_stacked(r) if r else np.zeros((0, 0)) for r in rows], secs, nsecs)
 
 
-def _known(mapping: Any, keys: set, where: str):
+def _known(mapping: Any, keys: Set[str], where: str) -> None:
     if not isinstance(mapping, dict):
         raise WireError(f'{where}: expected a mapping')
     unknown = sorted(set(mapping) - keys)

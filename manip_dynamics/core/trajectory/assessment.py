@@ -30,6 +30,7 @@ from typing import Optional
 from typing import Tuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from manip_dynamics.core.errors import InvalidParameterError
 from manip_dynamics.core.trajectory import fit
@@ -58,13 +59,13 @@ class Assessment:
     """
 
     trajectory: Trajectory
-    efforts: np.ndarray
+    efforts: NDArray[np.float64]
     check: fit.TrajectoryCheck
     level: int
     message: str
     worst_velocity_ratio: float
     retimed: Optional[Trajectory]
-    retimed_efforts: Optional[np.ndarray]
+    retimed_efforts: Optional[NDArray[np.float64]]
     retimed_duration: Optional[float]
 
     def values(self) -> List[Tuple[str, str]]:
@@ -76,7 +77,7 @@ class Assessment:
         return values
 
 
-def velocity_ratio(trajectory: Trajectory, limits: np.ndarray) -> float:
+def velocity_ratio(trajectory: Trajectory, limits: NDArray[np.float64]) -> float:
     """Return max |qd| / velocity limit over the trajectory (0 when no joint is limited)."""
     limited = np.isfinite(limits)
     if not limited.any():

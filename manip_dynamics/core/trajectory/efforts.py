@@ -34,6 +34,7 @@ from typing import Callable
 from typing import Optional
 
 import numpy as np
+from numpy.typing import NDArray
 import pinocchio as pin
 
 from manip_dynamics.core.coordinates import coordinate_map
@@ -47,7 +48,7 @@ from manip_dynamics.core.trajectory.points import Trajectory
 CHUNK_POINTS = 256
 
 
-def velocity_limits(model: DynamicsModel) -> np.ndarray:
+def velocity_limits(model: DynamicsModel) -> NDArray[np.float64]:
     """Return the URDF velocity limits of a model's joints [rad/s or m/s], in its order.
 
     A joint whose URDF gives no positive finite limit has none (+inf).
@@ -71,18 +72,18 @@ class EffortSplit:
         friction: The friction model.
     """
 
-    gravity: np.ndarray
-    inertial: np.ndarray
-    qd: np.ndarray
+    gravity: NDArray[np.float64]
+    inertial: NDArray[np.float64]
+    qd: NDArray[np.float64]
     friction: Friction
 
-    def friction_torques(self, k: float = 1.0) -> np.ndarray:
+    def friction_torques(self, k: float = 1.0) -> NDArray[np.float64]:
         """Return F_v qd / k + F_s sign(qd / k) at stretch k [N·m or N]."""
         if not self.friction.active:
             return np.zeros_like(self.qd)
         return self.friction.torques(self.qd if k == 1.0 else self.qd / k)
 
-    def efforts(self, k: float = 1.0) -> np.ndarray:
+    def efforts(self, k: float = 1.0) -> NDArray[np.float64]:
         """Return tau at every point of the trajectory stretched by k [N·m or N].
 
         Args:
@@ -141,8 +142,9 @@ class PathDynamics:
         inertial = self.evaluate(q, qd, qdd, False, between_chunks)
         return EffortSplit(gravity, inertial, np.array(qd), self.friction)
 
-    def evaluate(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, gravity: bool = True,
-                 between_chunks: Optional[Callable[[], None]] = None) -> np.ndarray:
+    def evaluate(self, q: NDArray[np.float64], qd: NDArray[np.float64],
+                 qdd: NDArray[np.float64], gravity: bool = True,
+                 between_chunks: Optional[Callable[[], None]] = None) -> NDArray[np.float64]:
         """Return rnea(q, qd, qdd) = B qdd + C qd (+ g) per row, in joint order.
 
         Args:
@@ -166,7 +168,7 @@ class PathDynamics:
                 between_chunks()
         return out[:, self._perm]
 
-    def configurations(self, q: np.ndarray) -> np.ndarray:
+    def configurations(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return Pinocchio's configuration of each row of joint positions (N, n -> N, nq)."""
         c = self._cmap
         config = np.empty((q.shape[0], self._nq))
@@ -178,7 +180,7 @@ class PathDynamics:
             config[:, c['q_sin']] = np.sin(angle)
         return config
 
-    def _to_model(self, x: np.ndarray) -> np.ndarray:
+    def _to_model(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         out = np.zeros((x.shape[0], self._nv))
         out[:, self._perm] = x
         return out

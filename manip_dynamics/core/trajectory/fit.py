@@ -43,8 +43,11 @@ import math
 from typing import List
 from typing import Optional
 from typing import Tuple
+from typing import Union
 
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 
 from manip_dynamics.core.trajectory.efforts import EffortSplit
 from manip_dynamics.core.trajectory.points import Trajectory
@@ -77,7 +80,7 @@ class TimeScale:
     joint: int = -1
 
 
-def first_exceed(c0: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> np.ndarray:
+def first_exceed(c0: ArrayLike, c1: ArrayLike, c2: ArrayLike) -> NDArray[np.float64]:
     """Return inf{u > 0 : c0 + c1 u + c2 u^2 > 0} per entry (+inf: never).
 
     A root where the quadratic only touches 0 (a double root) is no exceedance.
@@ -105,7 +108,8 @@ def first_exceed(c0: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> np.ndarray:
     return out
 
 
-def _quadratic_exit(s, v, d, limit):
+def _quadratic_exit(s: NDArray[np.float64], v: NDArray[np.float64], d: NDArray[np.float64],
+                    limit: NDArray[np.float64]) -> NDArray[np.float64]:
     """Return u_exit of |s + v u + d u^2| <= limit per entry."""
     return np.minimum(first_exceed(s - limit, v, d), first_exceed(-s - limit, -v, -d))
 
@@ -113,14 +117,18 @@ def _quadratic_exit(s, v, d, limit):
 class _Smooth:
     """f(u) = c + K tanh(A u) + v u + d u^2 for entries with K != 0 and A > 0."""
 
-    def __init__(self, c, K, A, v, d, limit):
+    def __init__(self, c: NDArray[np.float64], K: NDArray[np.float64], A: NDArray[np.float64],
+                 v: NDArray[np.float64], d: NDArray[np.float64],
+                 limit: NDArray[np.float64]) -> None:
         self.c, self.K, self.A, self.v, self.d, self.limit = c, K, A, v, d, limit
 
-    def f(self, u, rows=slice(None)):
+    def f(self, u: NDArray[np.float64],
+          rows: Union[slice, NDArray[np.intp]] = slice(None)) -> NDArray[np.float64]:
+        """Return the value at u of the entries ``rows`` (u: one value per row)."""
         return (self.c[rows] + self.K[rows] * np.tanh(self.A[rows] * u)
                 + (self.v[rows] + self.d[rows] * u) * u)
 
-    def df(self, u):
+    def df(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return f'(u); u is (m,) or (m, k)."""
         K, A, v, d = self.K, self.A, self.v, self.d
         if u.ndim == 2:
@@ -128,7 +136,7 @@ class _Smooth:
         sech = 1.0 / np.cosh(np.minimum(A * u, 350.0))
         return K * A * sech * sech + v + 2.0 * d * u
 
-    def inflections(self):
+    def inflections(self) -> NDArray[np.float64]:
         """Return the zeros of f'' in (0, 1) as an (m, 2) array (1.0 where none)."""
         K, A, d = self.K, self.A, self.d
         with np.errstate(divide='ignore', invalid='ignore'):
@@ -147,7 +155,7 @@ class _Smooth:
             out[valid] = u
         return out
 
-    def exits(self):
+    def exits(self) -> NDArray[np.float64]:
         """Return u_exit in [0, 1] per entry (+inf: no exceedance for u in (0, 1])."""
         m = self.c.size
         bounds = np.concatenate([np.zeros((m, 1)), self.inflections(), np.ones((m, 1))], axis=1)
@@ -196,7 +204,7 @@ class _Entries:
     ``bound``, a lower bound of each one's exit (the envelope's).
     """
 
-    def __init__(self, split: EffortSplit, limits: np.ndarray):
+    def __init__(self, split: EffortSplit, limits: ArrayLike) -> None:
         limits = np.asarray(limits, dtype=float)
         friction = split.friction
         qd = split.qd
@@ -229,17 +237,17 @@ class _Entries:
         else:
             self.bound = np.zeros(0)
 
-    def plain_exits(self) -> np.ndarray:
+    def plain_exits(self) -> NDArray[np.float64]:
         """Return u_exit of the plain entries."""
         return _quadratic_exit(*self.plain_terms)
 
-    def smooth_exits(self, rows: np.ndarray) -> np.ndarray:
+    def smooth_exits(self, rows: NDArray[np.intp]) -> NDArray[np.float64]:
         """Return u_exit in [0, 1] (+inf: none) of the smooth entries ``rows``."""
         c, F, a, v, d, L = (x[rows] for x in self.smooth_terms)
         return _Smooth(c, F * np.sign(a), np.abs(a), v, d, L).exits()
 
 
-def exit_points(split: EffortSplit, limits: np.ndarray) -> np.ndarray:
+def exit_points(split: EffortSplit, limits: ArrayLike) -> NDArray[np.float64]:
     """Return u_exit in [0, 1] per (point, joint), shape (N, n) (+inf: none in (0, 1]).
 
     Args:
@@ -261,7 +269,7 @@ def exit_points(split: EffortSplit, limits: np.ndarray) -> np.ndarray:
 BATCH = 64
 
 
-def first_exit(split: EffortSplit, limits: np.ndarray) -> Tuple[float, int]:
+def first_exit(split: EffortSplit, limits: ArrayLike) -> Tuple[float, int]:
     """Return (min u_exit over all entries, its flat index) (+inf, -1 when none in (0, 1]).
 
     The smooth entries are solved in batches in the order of their lower bounds, until the
@@ -291,7 +299,7 @@ def first_exit(split: EffortSplit, limits: np.ndarray) -> Tuple[float, int]:
     return best, where
 
 
-def time_scale(split: EffortSplit, limits: np.ndarray) -> TimeScale:
+def time_scale(split: EffortSplit, limits: ArrayLike) -> TimeScale:
     """Return the smallest k >= 1 such that the trajectory stretched by any k' >= k fits.
 
     Exactly 1 when no effort leaves its limit for any stretch >= 1; +inf when the static
@@ -342,7 +350,7 @@ class TrajectoryCheck:
                 ('duration', repr(self.duration))]
 
 
-def limit_ratios(efforts: np.ndarray, limits: np.ndarray) -> np.ndarray:
+def limit_ratios(efforts: NDArray[np.float64], limits: ArrayLike) -> NDArray[np.float64]:
     """Return |effort| / limit per (point, joint); 0 where the joint has no limit."""
     limits = np.asarray(limits, dtype=float)
     ratio = np.zeros(efforts.shape)
@@ -351,8 +359,8 @@ def limit_ratios(efforts: np.ndarray, limits: np.ndarray) -> np.ndarray:
     return ratio
 
 
-def check(trajectory: Trajectory, split: EffortSplit, limits: np.ndarray,
-          warn_ratio: float, efforts: Optional[np.ndarray] = None) -> TrajectoryCheck:
+def check(trajectory: Trajectory, split: EffortSplit, limits: ArrayLike,
+          warn_ratio: float, efforts: Optional[NDArray[np.float64]] = None) -> TrajectoryCheck:
     """Judge a trajectory's efforts against the limits and find its time scale.
 
     Args:
@@ -404,7 +412,8 @@ def _scale_text(scale: TimeScale, trajectory: Trajectory, over: bool) -> str:
             f'point {scale.point} (time_scale {k:.4g})')
 
 
-def fitted_efforts(split: EffortSplit, limits: np.ndarray, k: float) -> Tuple[float, np.ndarray]:
+def fitted_efforts(split: EffortSplit, limits: ArrayLike,
+                   k: float) -> Tuple[float, NDArray[np.float64]]:
     """Return (k', efforts at k'), k' >= k the first stretch whose efforts check within limits.
 
     k' is k, or k with up to three growing margins if round-off leaves an effort a hair over

@@ -31,13 +31,21 @@ from typing import Dict
 from typing import Optional
 from typing import Sequence
 from typing import Tuple
+from typing import Union
 
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 
 from manip_dynamics.core.errors import DynamicsError
+from manip_dynamics.core.values import FloatSequence
 
 #: The per-point arrays every point must carry, in message order.
 ARRAYS = ('positions', 'velocities', 'accelerations')
+
+#: One per-point array as a planner gives it: N rows of one value per joint name, or an
+#: (N, len(names)) array.
+PointValues = Union[Sequence[FloatSequence], NDArray[np.float64]]
 
 
 class TrajectoryError(DynamicsError):
@@ -67,12 +75,12 @@ class Trajectory:
     """
 
     joints: Tuple[str, ...]
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    qdd: NDArray[np.float64]
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ('t', 'q', 'qd', 'qdd'):
             array = np.array(getattr(self, name), dtype=float)
             array.flags.writeable = False
@@ -99,8 +107,9 @@ class Trajectory:
         return Trajectory(self.joints, self.t * k, self.q, self.qd / k, self.qdd / (k * k))
 
 
-def from_points(joints: Sequence[str], names: Sequence[str], positions, velocities,
-                accelerations, times) -> Trajectory:
+def from_points(joints: Sequence[str], names: Sequence[str], positions: PointValues,
+                velocities: PointValues, accelerations: PointValues,
+                times: ArrayLike) -> Trajectory:
     """Check a trajectory given in the planner's joint order; return it in ``joints`` order.
 
     Args:
@@ -150,8 +159,8 @@ def from_points(joints: Sequence[str], names: Sequence[str], positions, velociti
     return Trajectory(joints, t, *arrays)
 
 
-def _gathered(label: str, values, count: int, width: int, idx: np.ndarray,
-              joints: Tuple[str, ...]) -> np.ndarray:
+def _gathered(label: str, values: PointValues, count: int, width: int,
+              idx: NDArray[np.intp], joints: Tuple[str, ...]) -> NDArray[np.float64]:
     """Return one per-point array's served columns as an (N, n) array, checked."""
     array = values if isinstance(values, np.ndarray) else None
     if array is None:

@@ -44,9 +44,13 @@ import dataclasses
 import logging
 import math
 from typing import Callable
+from typing import List
 from typing import Optional
+from typing import Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 from scipy.interpolate import PPoly
 import toppra
 from toppra.constraint import DiscretizationType
@@ -88,6 +92,13 @@ AT_REST = 1e-9
 # toppra logs every numerical retry as a warning; the result is checked here anyway.
 logging.getLogger('toppra').setLevel(logging.ERROR)
 
+#: What a toppra constraint computes on a grid: (a, b, c, F, g, ubound, xbound), None for
+#: a part that does not apply.
+ConstraintParams = Tuple[Optional[NDArray[np.float64]], ...]
+#: (p', B p', B p'' + C p', g) on a grid, shape (grid points, n) each.
+GridTerms = Tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
+                  NDArray[np.float64]]
+
 
 class RetimingError(DynamicsError):
     """No time-optimal retiming fits the limits (or the solver failed)."""
@@ -100,7 +111,7 @@ class HermitePath(AbstractGeometricPath):
         trajectory: At least two points.
     """
 
-    def __init__(self, trajectory: Trajectory):
+    def __init__(self, trajectory: Trajectory) -> None:
         t, q, v, a = trajectory.t, trajectory.q, trajectory.qd, trajectory.qdd
         h = np.diff(t)[:, None]
         dq = np.diff(q, axis=0)
@@ -117,7 +128,7 @@ class HermitePath(AbstractGeometricPath):
         self._dof = q.shape[1]
         self._interval = np.array([t[0], t[-1]])
 
-    def __call__(self, path_positions, order: int = 0) -> np.ndarray:
+    def __call__(self, path_positions: ArrayLike, order: int = 0) -> NDArray[np.float64]:
         """Return p, p' or p'' (order 0, 1, 2) at path positions s."""
         return (self._p, self._dp, self._ddp)[order](path_positions)
 
@@ -127,7 +138,7 @@ class HermitePath(AbstractGeometricPath):
         return self._dof
 
     @property
-    def path_interval(self) -> np.ndarray:
+    def path_interval(self) -> NDArray[np.float64]:
         """First and last s [s]."""
         return self._interval
 
@@ -143,26 +154,29 @@ class _Torque(LinearConstraint):
     With the exact sign, F_s sign(p') is exact for x > 0 and enters both sides as is.
     """
 
-    def __init__(self, dynamics: PathDynamics, sd: np.ndarray):
+    def __init__(self, dynamics: PathDynamics, sd: NDArray[np.float64]) -> None:
         super().__init__()
         self.dynamics = dynamics
         self.sd = sd
         self.dof = dynamics.n
         self.identical = True
         self.set_discretization_type(DiscretizationType.Interpolation)
-        self._cache = None
+        #: The last grid and :meth:`terms` on it.
+        self._cache: Optional[Tuple[NDArray[np.float64], GridTerms]] = None
 
-    def terms(self, path, gridpoints):
+    def terms(self, path: HermitePath, gridpoints: NDArray[np.float64]) -> GridTerms:
         """Return (p', B p', B p'' + C p', g) on the grid (computed once per grid)."""
         if self._cache is None or self._cache[0] is not gridpoints:
             p, ps, pss = path(gridpoints, 0), path(gridpoints, 1), path(gridpoints, 2)
             zeros = np.zeros_like(ps)
             dyn = self.dynamics
-            self._cache = (gridpoints, ps, dyn.evaluate(p, zeros, ps, False),
-                           dyn.evaluate(p, ps, pss, False), dyn.evaluate(p, zeros, zeros, True))
-        return self._cache[1:]
+            self._cache = (gridpoints, (ps, dyn.evaluate(p, zeros, ps, False),
+                                        dyn.evaluate(p, ps, pss, False),
+                                        dyn.evaluate(p, zeros, zeros, True)))
+        return self._cache[1]
 
-    def friction_bound(self, ps: np.ndarray):
+    def friction_bound(self, ps: NDArray[np.float64]) \
+            -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Return (alpha, beta): h(x) <= alpha + beta x, the tangent at x0 = sd0^2."""
         friction = self.dynamics.friction
         speed = np.abs(ps)
@@ -180,7 +194,8 @@ class _Torque(LinearConstraint):
             beta = beta + slope
         return alpha, beta
 
-    def compute_constraint_params(self, path, gridpoints):
+    def compute_constraint_params(self, path: HermitePath,
+                                  gridpoints: NDArray[np.float64]) -> ConstraintParams:
         ps, a, b, c = self.terms(path, gridpoints)
         friction = self.dynamics.friction
         sign = np.sign(ps)
@@ -208,13 +223,15 @@ class _Torque(LinearConstraint):
 class _PathSpeed(LinearConstraint):
     """sd^2 <= (v_max / |p'|)^2 per joint, and sd <= the planned speed if given."""
 
-    def __init__(self, velocity_limits: np.ndarray, planned: Optional[float], dof: int):
+    def __init__(self, velocity_limits: NDArray[np.float64], planned: Optional[float],
+                 dof: int) -> None:
         super().__init__()
         self.velocity_limits = velocity_limits
         self.planned = planned
         self.dof = dof
 
-    def compute_constraint_params(self, path, gridpoints):
+    def compute_constraint_params(self, path: HermitePath,
+                                  gridpoints: NDArray[np.float64]) -> ConstraintParams:
         ps = np.abs(path(gridpoints, 1))
         limits = self.velocity_limits
         x_max = np.full(gridpoints.size, FREE_X if self.planned is None else self.planned ** 2)
@@ -227,7 +244,7 @@ class _PathSpeed(LinearConstraint):
         return None, None, None, None, None, None, xbound
 
 
-def grid(t: np.ndarray) -> np.ndarray:
+def grid(t: NDArray[np.float64]) -> NDArray[np.float64]:
     """Return the TOPP-RA grid on s: the input times, subdivided or thinned.
 
     Between :data:`GRID_MIN` and :data:`GRID_MAX` points: each segment split evenly when
@@ -261,7 +278,7 @@ class Retimed:
     """
 
     trajectory: Trajectory
-    efforts: np.ndarray
+    efforts: NDArray[np.float64]
     duration: float
     stretch: float
     solves: int
@@ -271,7 +288,7 @@ class Retimed:
 class _Profile:
     """sd(s) from TOPP-RA: sd^2 linear in s on each grid stage."""
 
-    def __init__(self, gridpoints: np.ndarray, sd: np.ndarray):
+    def __init__(self, gridpoints: NDArray[np.float64], sd: NDArray[np.float64]) -> None:
         self.s = gridpoints
         self.x = sd * sd
         self.sd = sd
@@ -282,7 +299,8 @@ class _Profile:
             dt = np.where(total > 0.0, 2.0 * step / total, np.inf)
         self.t = np.concatenate([[0.0], np.cumsum(dt)])
 
-    def sample(self, s: np.ndarray, stage: np.ndarray):
+    def sample(self, s: NDArray[np.float64], stage: NDArray[np.intp]) \
+            -> Tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Return (t - t_0, sd, sdd) at s on the given stages."""
         ds = s - self.s[stage]
         x = np.maximum(self.x[stage] + 2.0 * self.u[stage] * ds, 0.0)
@@ -293,7 +311,8 @@ class _Profile:
         return self.t[stage] + dt, sd, self.u[stage]
 
 
-def _end_speeds(trajectory: Trajectory, no_faster_than_planned: bool, planned: float) -> list:
+def _end_speeds(trajectory: Trajectory, no_faster_than_planned: bool,
+                planned: float) -> List[Tuple[float, float]]:
     """Return the (sd_start, sd_end) pairs to try, best first.
 
     An end that moves keeps its planned speed. An end at rest is at rest for any sd
@@ -302,7 +321,7 @@ def _end_speeds(trajectory: Trajectory, no_faster_than_planned: bool, planned: f
     bounds); a retiming that cannot leave (or reach) a rest end at the planned speed
     starts (ends) from sd = 0 instead.
     """
-    def speeds(row):
+    def speeds(row: NDArray[np.float64]) -> Tuple[float, bool]:
         at_rest = bool((np.abs(row) < AT_REST).all())
         return (planned if no_faster_than_planned or not at_rest else 0.0), at_rest
 
@@ -360,7 +379,7 @@ def time_optimal(dynamics: PathDynamics, trajectory: Trajectory,
     ends = _end_speeds(trajectory, no_faster_than_planned, planned)
     sd = np.full(gridpoints.size, planned / k if math.isfinite(k) else planned)
     solves = 0
-    result = None
+    result: Optional[Retimed] = None
     for refinement in range(REFINEMENTS + 1):
         found, more = _solve(dynamics, path, gridpoints, sd, speed, ends, between_chunks)
         solves += more
@@ -391,18 +410,21 @@ def time_optimal(dynamics: PathDynamics, trajectory: Trajectory,
     return result
 
 
-def _solve(dynamics, path, gridpoints, sd, speed, ends, between_chunks):
+def _solve(dynamics: PathDynamics, path: HermitePath, gridpoints: NDArray[np.float64],
+           sd: NDArray[np.float64], speed: _PathSpeed, ends: List[Tuple[float, float]],
+           between_chunks: Optional[Callable[[], None]]) \
+        -> Tuple[Optional[NDArray[np.float64]], int]:
     """Solve TOPP-RA up to SOLVES times, friction bounded around each last solution.
 
     Returns:
         (sd on the grid, or None when no solve succeeded; solves run).
     """
     torque = _Torque(dynamics, sd)
-    found = None
+    found: Optional[NDArray[np.float64]] = None
     solves = 0
     for _ in range(SOLVES):
         torque.sd = sd
-        new = None
+        new: Optional[NDArray[np.float64]] = None
         for start, end in ends:
             solver = toppra.algorithm.TOPPRA([torque, speed], path, gridpoints=gridpoints,
                                              solver_wrapper='seidel')
@@ -423,7 +445,8 @@ def _solve(dynamics, path, gridpoints, sd, speed, ends, between_chunks):
     return found, solves
 
 
-def _uniform(dynamics, trajectory, split, k, vmax) -> Optional[Retimed]:
+def _uniform(dynamics: PathDynamics, trajectory: Trajectory, split: EffortSplit, k: float,
+             vmax: NDArray[np.float64]) -> Optional[Retimed]:
     """Return the uniform stretch that fits the effort and velocity limits (t_0 kept)."""
     limited = np.isfinite(vmax)
     k_v = float(np.max(np.abs(trajectory.qd[:, limited]) / vmax[limited])) \
@@ -439,7 +462,10 @@ def _uniform(dynamics, trajectory, split, k, vmax) -> Optional[Retimed]:
     return Retimed(points, efforts, points.duration, stretch, 0, 'uniform')
 
 
-def _checked(dynamics, normal, t0, path, profile, vmax, solves, between_chunks):
+def _checked(dynamics: PathDynamics, normal: Trajectory, t0: float, path: HermitePath,
+             profile: _Profile, vmax: NDArray[np.float64], solves: int,
+             between_chunks: Optional[Callable[[], None]]) \
+        -> Tuple[Retimed, NDArray[np.float64]]:
     """Sample the profile densely, stretch it until every sample fits.
 
     ``normal`` is the input on s in [0, 1]; the points start at the input's first time t0.
@@ -478,7 +504,8 @@ def _checked(dynamics, normal, t0, path, profile, vmax, solves, between_chunks):
     # The smallest stretch (in steps of STRETCH_STEP) at which every sample fits; failing
     # that, the time scale, from which on every stretch fits.
     start = k_v * (1.0 + fit.MARGIN) if k_v > 1.0 else 1.0
-    stretch = efforts = None
+    stretch: Optional[float] = None
+    efforts: Optional[NDArray[np.float64]] = None
     for step in range(STRETCH_STEPS):
         k = start * (1.0 + STRETCH_STEP) ** step
         trial = split.efforts(k)
@@ -496,6 +523,8 @@ def _checked(dynamics, normal, t0, path, profile, vmax, solves, between_chunks):
         except ValueError as err:
             raise RetimingError(f'the retimed trajectory does not check within the limits: '
                                 f'{err}') from None
+    # Set by the search or by fitted_efforts (which raises when it finds none).
+    assert stretch is not None and efforts is not None
     count = s_out.size
     points = Trajectory(dynamics.joints, t0 + stretch * t[:count], p[:count],
                         qd[:count] / stretch, qdd[:count] / (stretch * stretch))
