@@ -51,6 +51,7 @@ from typing import Tuple
 from typing import Union
 
 import numpy as np
+from numpy.typing import NDArray
 from rosbags.highlevel import AnyReader
 from rosbags.highlevel import AnyReaderError
 from rosbags.rosbag2 import ReaderError
@@ -64,6 +65,9 @@ STRING = 'std_msgs/msg/String'
 STORAGE_SUFFIXES = ('.mcap', '.db3')
 BLOCK = 4096
 
+#: The rows being filled: record or stamp time (int64 [ns], (k,)), then q, qd, tau (k x n).
+Buffers = List[NDArray[Any]]
+
 
 @dataclasses.dataclass
 class Block:
@@ -72,10 +76,10 @@ class Block:
     ``qd`` is None when the messages carry no velocities.
     """
 
-    t: np.ndarray
-    q: np.ndarray
-    qd: Optional[np.ndarray]
-    tau: np.ndarray
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    qd: Optional[NDArray[np.float64]]
+    tau: NDArray[np.float64]
 
 
 def storage_files(path: pathlib.Path) -> Tuple[pathlib.Path, List[pathlib.Path]]:
@@ -186,9 +190,10 @@ class JointStateBag:
                 the joints the bag has), carry no efforts, or cannot be deserialized.
         """
         n = len(self.joints)
-        index: Dict[tuple, Optional[np.ndarray]] = {}
-        first_names: Optional[tuple] = None
-        buffers = [np.empty(block, dtype=np.int64)] + [np.empty((block, n)) for _ in range(3)]
+        index: Dict[Tuple[str, ...], Optional[NDArray[np.intp]]] = {}
+        first_names: Optional[Tuple[str, ...]] = None
+        buffers: Buffers = [np.empty(block, dtype=np.int64)] + [np.empty((block, n))
+                                                                for _ in range(3)]
         k = 0
         layouts: Dict[int, List[_Layout]] = {}
         fast: List[bytes] = []
@@ -248,8 +253,8 @@ class JointStateBag:
             self._t0 = now
         return now - self._t0
 
-    def _store(self, msg: Any, columns: Optional[np.ndarray], record_ns: int, buffers: list,
-               k: int) -> bool:
+    def _store(self, msg: Any, columns: Optional[NDArray[np.intp]], record_ns: int,
+               buffers: Buffers, k: int) -> bool:
         """Check one deserialized message and write it at row k; say whether it was used."""
         if columns is None:
             self._skip('joints missing')
@@ -280,7 +285,7 @@ class JointStateBag:
         return True
 
     def _unpack(self, layout: Optional['_Layout'], raws: List[bytes], record_ns: List[int],
-                buffers: list, k: int) -> int:
+                buffers: Buffers, k: int) -> int:
         """Write messages of one layout at rows k, k + 1, ...; return the next row."""
         assert layout is not None
         count = len(raws)
@@ -300,7 +305,7 @@ class JointStateBag:
             buffer[rows] = values[:, layout.columns]
         return k + count
 
-    def _emit(self, buffers: list, k: int) -> Iterator[Block]:
+    def _emit(self, buffers: Buffers, k: int) -> Iterator[Block]:
         t = buffers[0][:k] * 1e-9
         q, qd, tau = (b[:k].copy() for b in buffers[1:])
         finite = np.isfinite(q).all(axis=1) & np.isfinite(tau).all(axis=1)
@@ -312,13 +317,13 @@ class JointStateBag:
             t, q, qd, tau = t[finite], q[finite], qd[finite], tau[finite]
         yield Block(t, q, qd if self.velocity else None, tau)
 
-    def _index(self, names: tuple) -> Optional[np.ndarray]:
+    def _index(self, names: Tuple[str, ...]) -> Optional[NDArray[np.intp]]:
         where = {name: i for i, name in enumerate(names)}
         if not all(joint in where for joint in self.joints):
             return None
         return np.array([where[joint] for joint in self.joints], dtype=np.intp)
 
-    def _nothing_usable(self, names: Optional[tuple]) -> None:
+    def _nothing_usable(self, names: Optional[Tuple[str, ...]]) -> None:
         where = f'bag {self.path}, topic {self.topic}'
         if self.messages == 0 or names is None:
             raise IdentificationError(f'{where}: no messages; record the arm moving')
@@ -427,8 +432,8 @@ class _Layout:
         columns: The model's joints among them.
     """
 
-    def __init__(self, length: int, key: tuple, offsets: tuple, size: int,
-                 columns: np.ndarray):
+    def __init__(self, length: int, key: Tuple[Tuple[int, int, bytes], ...],
+                 offsets: Tuple[Optional[int], ...], size: int, columns: NDArray[np.intp]) -> None:
         self.length = length
         self.key = key
         self.offsets = offsets
@@ -448,7 +453,7 @@ def _align(position: int, size: int) -> int:
     return position + (-position) % size
 
 
-def _cdr_layout(raw: bytes, msg: Any, columns: np.ndarray) -> Optional[_Layout]:
+def _cdr_layout(raw: bytes, msg: Any, columns: NDArray[np.intp]) -> Optional[_Layout]:
     """Return the layout of a little-endian JointState's CDR data, if ``msg`` confirms it."""
     if len(raw) < 16 or bytes(raw[:2]) != b'\x00\x01':
         return None
@@ -467,7 +472,7 @@ def _cdr_layout(raw: bytes, msg: Any, columns: np.ndarray) -> Optional[_Layout]:
         position = _align(position, 4)
         position += 4 + uint32(position)
     key = [(12, bytes(raw[12:base + position]))]
-    offsets = []
+    offsets: List[Optional[int]] = []
     for values in (msg.position, msg.velocity, msg.effort):
         position = _align(position, 4)
         count = uint32(position)
@@ -492,7 +497,7 @@ def _cdr_layout(raw: bytes, msg: Any, columns: np.ndarray) -> Optional[_Layout]:
 
 
 def _learn(layouts: Dict[int, List[_Layout]], raw: bytes, msg: Any,
-           columns: Optional[np.ndarray], velocity: bool) -> None:
+           columns: Optional[NDArray[np.intp]], velocity: bool) -> None:
     """Remember the layout of a message that was used (see :class:`_Layout`)."""
     if columns is None or (len(msg.velocity) > 0) != velocity:
         return

@@ -35,11 +35,13 @@ condition number, :mod:`manip_dynamics.identification.fit`).
 """
 
 import dataclasses
+from typing import Any
 from typing import List
 from typing import Sequence
 from typing import Tuple
 
 import numpy as np
+from numpy.typing import NDArray
 import scipy.linalg
 
 from manip_dynamics.identification.errors import IdentificationError
@@ -67,8 +69,8 @@ class BaseParameters:
             moves them: e.g. ``m_1`` of a joint about the vertical).
     """
 
-    independent: np.ndarray
-    K: np.ndarray
+    independent: NDArray[np.intp]
+    K: NDArray[np.float64]
     names: Tuple[str, ...]
     terms: Tuple[Tuple[Tuple[float, str], ...], ...]
     unidentifiable: Tuple[str, ...]
@@ -78,11 +80,11 @@ class BaseParameters:
         """Number of base parameters p."""
         return int(self.independent.size)
 
-    def columns(self, Y: np.ndarray) -> np.ndarray:
+    def columns(self, Y: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return Y_b, the base columns of Y (... x P -> ... x p)."""
         return Y[..., self.independent]
 
-    def of(self, pi: np.ndarray) -> np.ndarray:
+    def of(self, pi: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return theta = K pi."""
         return self.K @ pi
 
@@ -104,8 +106,8 @@ def combination_name(terms: Sequence[Tuple[float, str]]) -> str:
     return text
 
 
-def random_states(regressor: Regressor, count: int,
-                  rng: np.random.Generator) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+def random_states(regressor: Regressor, count: int, rng: np.random.Generator) \
+        -> Tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Return (q, qd, qdd), count x n, spread over the position limits (clipped to +-pi)."""
     lower, upper = regressor.model.position_limits
     lower = np.maximum(np.where(np.isfinite(lower), lower, -np.pi), -np.pi)
@@ -118,7 +120,7 @@ def random_states(regressor: Regressor, count: int,
     return q, qd, qdd
 
 
-def preference(regressor: Regressor) -> np.ndarray:
+def preference(regressor: Regressor) -> NDArray[np.intp]:
     """Return the column order in which independent columns are chosen first.
 
     Within every body: the products of inertia and Ixx, Izz, mx, my before Iyy, mz and
@@ -160,7 +162,8 @@ def base_parameters(regressor: Regressor, states: int = STATES,
     independent = np.sort(order[kept])
     dependent = np.setdiff1d(np.arange(regressor.size), independent)
     W_ind = W[:, independent]
-    beta = np.zeros((independent.size, dependent.size))
+    # lstsq's result is typed floating (of any precision): float64 here.
+    beta: NDArray[np.floating[Any]] = np.zeros((independent.size, dependent.size))
     if dependent.size:
         beta = np.linalg.lstsq(W_ind, W[:, dependent], rcond=None)[0]
         misfit = np.linalg.norm(W[:, dependent] - W_ind @ beta, axis=0)

@@ -50,7 +50,9 @@ from typing import Tuple
 
 import cvxpy as cp
 import numpy as np
+from numpy.typing import NDArray
 
+from manip_dynamics.core.values import FloatSequence
 from manip_dynamics.identification.errors import IdentificationError
 
 #: Weight gamma of the prior: a 100 % change along one undetermined direction costs
@@ -64,7 +66,7 @@ PRIOR_FLOOR = 1e-3
 TOLERANCE = 1e-9
 
 
-def pseudo_inertia(params: np.ndarray) -> np.ndarray:
+def pseudo_inertia(params: FloatSequence) -> NDArray[np.float64]:
     """Return the 4 x 4 pseudo-inertia J of one body's ten parameters (module doc).
 
     Args:
@@ -80,7 +82,7 @@ def pseudo_inertia(params: np.ndarray) -> np.ndarray:
     return J
 
 
-def _pseudo_inertia_map() -> np.ndarray:
+def _pseudo_inertia_map() -> NDArray[np.float64]:
     """Return the 16 x 10 matrix M with vec(J) = M params (row-major vec)."""
     M = np.zeros((16, 10))
     for k in range(10):
@@ -90,7 +92,7 @@ def _pseudo_inertia_map() -> np.ndarray:
     return M
 
 
-def link_problems(params: np.ndarray) -> List[str]:
+def link_problems(params: NDArray[np.float64]) -> List[str]:
     """Say what makes one body's parameters inconsistent (empty when consistent).
 
     Checks the mass, the inertia about the CoM positive definite and its principal
@@ -126,14 +128,14 @@ class ConsistentFit:
         divergence: Per body, D(J_i, J_i,prior).
     """
 
-    pi: np.ndarray
+    pi: NDArray[np.float64]
     status: str
     seconds: float
     misfit: float
     divergence: Tuple[float, ...]
 
 
-def _prior(J: np.ndarray) -> np.ndarray:
+def _prior(J: NDArray[np.float64]) -> NDArray[np.float64]:
     """Return a well-conditioned pseudo-inertia near J (J itself when it is one)."""
     J = 0.5 * (J + J.T)
     values, vectors = np.linalg.eigh(J)
@@ -142,7 +144,7 @@ def _prior(J: np.ndarray) -> np.ndarray:
     return (vectors * values) @ vectors.T
 
 
-def divergence(J: np.ndarray, J0: np.ndarray) -> float:
+def divergence(J: NDArray[np.float64], J0: NDArray[np.float64]) -> float:
     """Return D(J, J0) = -log det(J J0^-1) + tr(J0^-1 J) - 4 (inf if J is not PD)."""
     sign, logdet = np.linalg.slogdet(J)
     sign0, logdet0 = np.linalg.slogdet(J0)
@@ -151,8 +153,8 @@ def divergence(J: np.ndarray, J0: np.ndarray) -> float:
     return float(-(logdet - logdet0) + np.trace(np.linalg.solve(J0, J)) - 4.0)
 
 
-def consistent_parameters(K: np.ndarray, theta: np.ndarray, A_w: np.ndarray,
-                          nominal: np.ndarray, n: int,
+def consistent_parameters(K: NDArray[np.float64], theta: NDArray[np.float64],
+                          A_w: NDArray[np.float64], nominal: NDArray[np.float64], n: int,
                           prior_weight: float = PRIOR_WEIGHT) -> ConsistentFit:
     """Solve the problem of the module doc.
 

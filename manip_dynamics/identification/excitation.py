@@ -51,6 +51,8 @@ from typing import Sequence
 from typing import Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 import scipy.interpolate
 import scipy.linalg
 import scipy.optimize
@@ -59,6 +61,7 @@ import yaml
 from manip_dynamics.core.friction import Friction
 from manip_dynamics.core.limits import effort_limits
 from manip_dynamics.core.model import DynamicsModel
+from manip_dynamics.core.values import FloatSequence
 from manip_dynamics.identification.base import BaseParameters
 from manip_dynamics.identification.errors import IdentificationError
 from manip_dynamics.identification.fit import condition_of
@@ -91,14 +94,15 @@ class Limits:
         effort: |tau| at most [N·m or N] (inf: none).
     """
 
-    lower: np.ndarray
-    upper: np.ndarray
-    velocity: np.ndarray
-    acceleration: np.ndarray
-    effort: np.ndarray
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    acceleration: NDArray[np.float64]
+    effort: NDArray[np.float64]
 
 
-def _per_joint(value: Optional[Sequence[float]], default: np.ndarray, what: str) -> np.ndarray:
+def _per_joint(value: Optional[Sequence[float]], default: NDArray[np.float64],
+               what: str) -> NDArray[np.float64]:
     if value is None:
         return default
     array = np.asarray(value, dtype=float).reshape(-1)
@@ -132,7 +136,7 @@ def limits_of(model: DynamicsModel, max_velocity: Optional[Sequence[float]] = No
     return Limits(lower, upper, velocity, acceleration, effort_fraction * effort_limits(model))
 
 
-def rest_basis(harmonics: int) -> Tuple[np.ndarray, np.ndarray]:
+def rest_basis(harmonics: int) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Return (N_a, N_b): orthonormal bases of the a and b that start at rest (module doc)."""
     k = np.arange(1, harmonics + 1, dtype=float)
     N_a = scipy.linalg.null_space(np.vstack([np.ones_like(k), k ** 2]))
@@ -150,8 +154,8 @@ class FourierTrajectory:
         periods: Number of periods played.
     """
 
-    def __init__(self, q0: np.ndarray, a: np.ndarray, b: np.ndarray, period: float,
-                 periods: int = 1):
+    def __init__(self, q0: ArrayLike, a: ArrayLike, b: ArrayLike, period: float,
+                 periods: int = 1) -> None:
         self.q0 = np.asarray(q0, dtype=float)
         self.a = np.atleast_2d(np.asarray(a, dtype=float))
         self.b = np.atleast_2d(np.asarray(b, dtype=float))
@@ -169,12 +173,13 @@ class FourierTrajectory:
         """Time played [s]."""
         return self.period * self.periods
 
-    def scaled(self, factors: np.ndarray) -> 'FourierTrajectory':
+    def scaled(self, factors: ArrayLike) -> 'FourierTrajectory':
         """Return the trajectory with each joint's excursion times a factor."""
         f = np.asarray(factors, dtype=float).reshape(-1, 1)
         return FourierTrajectory(self.q0, self.a * f, self.b * f, self.period, self.periods)
 
-    def sample(self, t) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def sample(self, t: ArrayLike) \
+            -> Tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Return (q, qd, qdd) at times t [s] (a number: arrays n; N times: N x n).
 
         Before 0 and after :attr:`duration` the arm is at rest at q0.
@@ -215,8 +220,8 @@ def fit_limits(trajectory: FourierTrajectory, limits: Limits,
     return trajectory.scaled(np.maximum(factors, 0.0) * (1.0 - 4e-3))
 
 
-def torques(model: DynamicsModel, friction: Friction, q: np.ndarray, qd: np.ndarray,
-            qdd: np.ndarray) -> np.ndarray:
+def torques(model: DynamicsModel, friction: Friction, q: NDArray[np.float64],
+            qd: NDArray[np.float64], qdd: NDArray[np.float64]) -> NDArray[np.float64]:
     """Return the model's joint torques along samples (N x n) [N·m]."""
     out = np.empty_like(q)
     for k in range(q.shape[0]):
@@ -266,7 +271,8 @@ def check(model: DynamicsModel, friction: Friction, trajectory: FourierTrajector
     return found
 
 
-def _trajectory(x: np.ndarray, q0: np.ndarray, basis: tuple, period: float,
+def _trajectory(x: NDArray[np.float64], q0: NDArray[np.float64],
+                basis: Tuple[NDArray[np.float64], NDArray[np.float64]], period: float,
                 periods: int) -> FourierTrajectory:
     N_a, N_b = basis
     n = q0.size
@@ -310,7 +316,7 @@ class Excitation:
 
 
 def optimise(model: DynamicsModel, friction: Friction, regressor: Regressor,
-             base: BaseParameters, q0: np.ndarray, limits: Limits, duration: float,
+             base: BaseParameters, q0: ArrayLike, limits: Limits, duration: float,
              period: float = PERIOD, harmonics: int = HARMONICS, iterations: int = 10,
              seed: int = 0) -> Excitation:
     """Return the excitation of least condition number found (module doc).
@@ -346,7 +352,7 @@ def optimise(model: DynamicsModel, friction: Friction, regressor: Regressor,
 
     t = np.linspace(0.0, period, CONDITION_GRID, endpoint=False)
 
-    def cost(x: np.ndarray) -> float:
+    def cost(x: NDArray[np.float64]) -> float:
         candidate = fit_limits(_trajectory(x, q0, basis, period, periods), limits)
         count[0] += 1
         q, qd, qdd = candidate.sample(t)
@@ -379,7 +385,7 @@ def _duration(seconds: float) -> str:
     return f'{{sec: {ns // 1_000_000_000}, nanosec: {ns % 1_000_000_000}}}'
 
 
-def _numbers(values: np.ndarray, digits: int) -> str:
+def _numbers(values: FloatSequence, digits: int) -> str:
     return '[' + ', '.join(f'{float(v) + 0.0:.{digits}f}' for v in values) + ']'
 
 
@@ -419,8 +425,9 @@ class PlayedTrajectory:
         duration: The last point's time [s]; after it the last point holds (at rest).
     """
 
-    def __init__(self, joint_names: Sequence[str], times: np.ndarray, positions: np.ndarray,
-                 velocities: np.ndarray, accelerations: np.ndarray):
+    def __init__(self, joint_names: Sequence[str], times: NDArray[np.float64],
+                 positions: NDArray[np.float64], velocities: NDArray[np.float64],
+                 accelerations: NDArray[np.float64]) -> None:
         self.joint_names = tuple(joint_names)
         self.duration = float(times[-1] - times[0])
         values = np.stack([positions, velocities, accelerations], axis=1)
@@ -433,7 +440,8 @@ class PlayedTrajectory:
         """Number of joints."""
         return len(self.joint_names)
 
-    def sample(self, t) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def sample(self, t: ArrayLike) \
+            -> Tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Return (q, qd, qdd) at times t [s] (a number: arrays n; N times: N x n).
 
         Before the first point the arm rests at it, after the last at the last.

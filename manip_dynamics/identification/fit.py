@@ -40,8 +40,10 @@ standard deviations are a lower bound.
 import dataclasses
 from typing import Optional
 from typing import Sequence
+from typing import Tuple
 
 import numpy as np
+from numpy.typing import NDArray
 import scipy.linalg
 
 from manip_dynamics.identification.errors import IdentificationError
@@ -73,7 +75,8 @@ class NormalEquations:
         """Number of samples of the joint with the most rows."""
         return int(self.rows.max())
 
-    def add(self, W: np.ndarray, y: np.ndarray, use: Optional[np.ndarray] = None) -> None:
+    def add(self, W: NDArray[np.float64], y: NDArray[np.float64],
+            use: Optional[NDArray[np.bool_]] = None) -> None:
         """Add N samples: W (N x n x p) and y (N x n); ``use`` (N x n) masks out rows."""
         if use is not None:
             W = W * use[:, :, None]
@@ -83,7 +86,7 @@ class NormalEquations:
         self.yy += np.einsum('kj,kj->j', y, y)
         self.rows += W.shape[0] if use is None else np.count_nonzero(use, axis=0)
 
-    def residual_squares(self, theta: np.ndarray) -> np.ndarray:
+    def residual_squares(self, theta: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return |y_j - W_j theta|^2 per joint."""
         rss = self.yy - 2.0 * self.b @ theta + np.einsum('p,jpq,q->j', theta, self.A, theta)
         return np.maximum(rss, 0.0)
@@ -105,28 +108,28 @@ class Fit:
         samples: Samples used (of the joint with the most rows).
     """
 
-    theta: np.ndarray
-    covariance: np.ndarray
-    sigma: np.ndarray
-    weighted_A: np.ndarray
-    weighted_b: np.ndarray
+    theta: NDArray[np.float64]
+    covariance: NDArray[np.float64]
+    sigma: NDArray[np.float64]
+    weighted_A: NDArray[np.float64]
+    weighted_b: NDArray[np.float64]
     condition: float
-    weakest: np.ndarray
+    weakest: NDArray[np.float64]
     samples: int
 
     @property
-    def std(self) -> np.ndarray:
+    def std(self) -> NDArray[np.float64]:
         """Standard deviation of each base parameter."""
         return np.sqrt(np.maximum(np.diag(self.covariance), 0.0))
 
     @property
-    def relative_std(self) -> np.ndarray:
+    def relative_std(self) -> NDArray[np.float64]:
         """Standard deviation over |value| per base parameter (inf for a zero value)."""
         with np.errstate(divide='ignore', invalid='ignore'):
             return np.where(self.theta != 0.0, self.std / np.abs(self.theta), np.inf)
 
 
-def _scaled(A: np.ndarray) -> tuple:
+def _scaled(A: NDArray[np.float64]) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Return (D, D A D) with D scaling A's diagonal to ones (zero columns kept at 0)."""
     diagonal = np.diag(A).copy()
     scale = np.where(diagonal > 0.0, 1.0 / np.sqrt(np.where(diagonal > 0.0, diagonal, 1.0)),
@@ -134,7 +137,7 @@ def _scaled(A: np.ndarray) -> tuple:
     return scale, A * scale[:, None] * scale[None, :]
 
 
-def condition_of(A: np.ndarray) -> tuple:
+def condition_of(A: NDArray[np.float64]) -> Tuple[float, NDArray[np.float64]]:
     """Return (condition number, least determined unit direction) of normal equations A.
 
     The condition number is that of the regressor W with A = W^T W, its columns scaled
@@ -153,12 +156,12 @@ def condition_of(A: np.ndarray) -> tuple:
     return float(np.sqrt(values[-1] / values[0])), weakest
 
 
-def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _solve(A: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     scale, S = _scaled(A)
     return scale * scipy.linalg.solve(S, scale * b, assume_a='pos')
 
 
-def least_determined(direction: np.ndarray, names: Sequence[str], count: int = 3) -> str:
+def least_determined(direction: NDArray[np.float64], names: Sequence[str], count: int = 3) -> str:
     """Return the names of the base parameters that weigh most in a direction."""
     order = np.argsort(-np.abs(direction))[:count]
     return ', '.join(names[k] for k in order if abs(direction[k]) > 0.1) or names[order[0]]

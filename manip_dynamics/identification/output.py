@@ -140,12 +140,12 @@ def served_check(identification: Identification, yaml_path: str,
     return misfit
 
 
-def changes(identification: Identification) -> List[dict]:
+def changes(identification: Identification) -> List[Dict[str, Any]]:
     """Return per body: nominal and identified mass, CoM and principal moments at the CoM."""
     n = identification.regressor.n
     out = []
     for i in range(n):
-        row = {'joint': identification.regressor.joint_names[i]}
+        row: Dict[str, Any] = {'joint': identification.regressor.joint_names[i]}
         for key, pi in (('nominal', identification.regressor.nominal),
                         ('identified', identification.consistent.pi)):
             params = pi[10 * i:10 * i + 10]

@@ -36,8 +36,10 @@ The configuration's payload and armature are known and subtracted
 import dataclasses
 from typing import Dict
 from typing import Optional
+from typing import Tuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from manip_dynamics.identification.bag import JointStateBag
 from manip_dynamics.identification.base import base_parameters
@@ -93,7 +95,7 @@ class Options:
     min_velocity: float = MIN_VELOCITY
 
 
-def rows_used(samples: Filtered, min_velocity: float) -> np.ndarray:
+def rows_used(samples: Filtered, min_velocity: float) -> NDArray[np.bool_]:
     """Return which rows (samples x joints) the fit and the error figures use.
 
     A joint's row is left out where its filtered speed is below ``min_velocity``: there
@@ -174,18 +176,18 @@ class Evaluation:
         used: The rows (N x n) the figures use (:func:`rows_used`).
     """
 
-    t: np.ndarray
-    measured: np.ndarray
-    predicted: Dict[str, np.ndarray]
+    t: NDArray[np.float64]
+    measured: NDArray[np.float64]
+    predicted: Dict[str, NDArray[np.float64]]
     source: str
-    used: np.ndarray
+    used: NDArray[np.bool_]
 
-    def rms(self, model: str) -> np.ndarray:
+    def rms(self, model: str) -> NDArray[np.float64]:
         """Return the RMS residual per joint [N·m] of a model (rows used)."""
         residual = np.where(self.used, self.measured - self.predicted[model], 0.0)
         return np.sqrt(np.sum(residual ** 2, axis=0) / np.maximum(self.used.sum(axis=0), 1))
 
-    def r2(self, model: str) -> np.ndarray:
+    def r2(self, model: str) -> NDArray[np.float64]:
         """Return R^2 per joint: 1 - SS_res / SS_tot (0: no better than the mean)."""
         count = np.maximum(self.used.sum(axis=0), 1)
         residual = np.sum(np.where(self.used, self.measured - self.predicted[model], 0.0) ** 2,
@@ -240,7 +242,7 @@ def regressor_of(config: Config) -> Regressor:
 
 
 def normal_equations(regressor: Regressor, base: BaseParameters, samples: Filtered,
-                     used: np.ndarray) -> NormalEquations:
+                     used: NDArray[np.bool_]) -> NormalEquations:
     """Accumulate the base regressor's normal equations over samples, chunk by chunk.
 
     Args:
@@ -257,7 +259,7 @@ def normal_equations(regressor: Regressor, base: BaseParameters, samples: Filter
 
 
 def predict(regressor: Regressor, base: BaseParameters, samples: Filtered,
-            parameters: Dict[str, np.ndarray]) -> Dict[str, np.ndarray]:
+            parameters: Dict[str, NDArray[np.float64]]) -> Dict[str, NDArray[np.float64]]:
     """Return the torques (N x n) of named parameter sets on samples.
 
     Args:
@@ -276,7 +278,7 @@ def predict(regressor: Regressor, base: BaseParameters, samples: Filtered,
     return out
 
 
-def _split(samples: Filtered, holdout: float) -> tuple:
+def _split(samples: Filtered, holdout: float) -> Tuple[Filtered, Filtered]:
     if samples.count == 0:
         return samples, samples
     cut = samples.t[0] + (1.0 - holdout) * (samples.t[-1] - samples.t[0])

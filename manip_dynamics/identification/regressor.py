@@ -38,8 +38,11 @@ joints in the model's joint order.
 
 from typing import List
 from typing import Optional
+from typing import Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 import pinocchio as pin
 
 from manip_dynamics.core.model import DynamicsModel
@@ -52,7 +55,7 @@ LINK_PARAMETERS = ('m', 'mx', 'my', 'mz', 'Ixx', 'Ixy', 'Iyy', 'Ixz', 'Iyz', 'Iz
 FRICTION_PARAMETERS = ('fv', 'fc')
 
 
-def sign_model(qd: np.ndarray, sign_epsilon: float) -> np.ndarray:
+def sign_model(qd: NDArray[np.float64], sign_epsilon: float) -> NDArray[np.float64]:
     """Return the node's sgn(qd): tanh(qd / sign_epsilon), or sign(qd) when it is 0."""
     if sign_epsilon > 0.0:
         return np.tanh(np.asarray(qd, dtype=float) / sign_epsilon)
@@ -79,8 +82,8 @@ class Regressor:
     """
 
     def __init__(self, model: DynamicsModel, sign_epsilon: float = 0.0,
-                 viscous: Optional[np.ndarray] = None,
-                 coulomb: Optional[np.ndarray] = None):
+                 viscous: Optional[ArrayLike] = None,
+                 coulomb: Optional[ArrayLike] = None) -> None:
         pm = model.pinocchio_model
         self.model = model
         self.n = model.n
@@ -112,17 +115,17 @@ class Regressor:
         self.armature = model.armature
 
     @property
-    def joint_names(self) -> tuple:
+    def joint_names(self) -> Tuple[str, ...]:
         """The joints, in row order."""
         return self.model.joint_names
 
-    def sign(self, qd: np.ndarray) -> np.ndarray:
+    def sign(self, qd: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return the Coulomb column's sgn(qd) of the node's sign model."""
         return sign_model(qd, self.sign_epsilon)
 
-    def stack(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-              sgn: Optional[np.ndarray] = None,
-              out: Optional[np.ndarray] = None) -> np.ndarray:
+    def stack(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike,
+              sgn: Optional[NDArray[np.float64]] = None,
+              out: Optional[NDArray[np.float64]] = None) -> NDArray[np.float64]:
         """Return Y for N states: an N x n x P array.
 
         Args:
@@ -147,7 +150,7 @@ class Regressor:
         Y[:, rows, 11 * n + rows] = self.sign(qd) if sgn is None else sgn
         return Y
 
-    def known(self, Y: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    def known(self, Y: NDArray[np.float64], qdd: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return the known torques (N x n) [N·m]: the payload's, and armature times qdd.
 
         Args:
@@ -157,6 +160,7 @@ class Regressor:
         body = slice(10 * self.payload_body, 10 * self.payload_body + 10)
         return Y[:, :, body] @ self.payload + self.armature * np.atleast_2d(qdd)
 
-    def torques(self, Y: np.ndarray, pi: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    def torques(self, Y: NDArray[np.float64], pi: NDArray[np.float64],
+                qdd: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return tau = Y pi + tau_known (N x n) [N·m] for parameters pi (P,)."""
         return Y @ pi + self.known(Y, qdd)

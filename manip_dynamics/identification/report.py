@@ -33,6 +33,7 @@ from typing import Sequence
 
 import numpy as np
 
+from manip_dynamics.core.values import FloatSequence
 from manip_dynamics.identification.output import changes
 from manip_dynamics.identification.pipeline import Identification
 from manip_dynamics.identification.pipeline import rows_used
@@ -166,7 +167,7 @@ def identifiability_section(identification: Identification) -> List[str]:
     return lines
 
 
-def _vector(x: np.ndarray, digits: int = 4) -> str:
+def _vector(x: FloatSequence, digits: int = 4) -> str:
     return '(' + ', '.join(f'{v:.{digits}g}' for v in x) + ')'
 
 

@@ -45,8 +45,11 @@ import dataclasses
 from typing import Callable
 from typing import List
 from typing import Optional
+from typing import Tuple
+from typing import Union
 
 import numpy as np
+from numpy.typing import NDArray
 import scipy.signal
 
 #: A step between stamps longer than this many periods (and 20 ms) is a gap.
@@ -91,12 +94,12 @@ class Filtered:
         velocity_measured: False when qd came from differentiating q.
     """
 
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    tau: np.ndarray
-    sgn: np.ndarray
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    qdd: NDArray[np.float64]
+    tau: NDArray[np.float64]
+    sgn: NDArray[np.float64]
     rate: float
     cutoff: float
     decimation: int
@@ -110,7 +113,7 @@ class Filtered:
         """Number of samples."""
         return int(self.t.size)
 
-    def select(self, keep: np.ndarray) -> 'Filtered':
+    def select(self, keep: Union[NDArray[np.bool_], NDArray[np.intp]]) -> 'Filtered':
         """Return the samples where ``keep`` (a boolean mask or index array) says."""
         fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         for name in ('t', 'q', 'qd', 'qdd', 'tau', 'sgn'):
@@ -118,7 +121,7 @@ class Filtered:
         return Filtered(**fields)
 
 
-def transient_length(sos: np.ndarray) -> int:
+def transient_length(sos: NDArray[np.float64]) -> int:
     """Return the samples after which the filter's slowest pole has decayed to DECAY."""
     radius = max(float(np.abs(np.roots(section[3:])).max()) for section in sos)
     return int(np.ceil(np.log(DECAY) / np.log(radius))) if radius > 0.0 else 1
@@ -138,7 +141,7 @@ class ZeroPhaseDecimator:
     """
 
     def __init__(self, n: int, rate: float, settings: FilterSettings,
-                 sign: Callable[[np.ndarray], np.ndarray], velocity: bool = True,
+                 sign: Callable[[NDArray[np.float64]], NDArray[np.float64]], velocity: bool = True,
                  block: int = BLOCK):
         self.n = n
         self.rate = float(rate)
@@ -155,7 +158,8 @@ class ZeroPhaseDecimator:
         self._sign = sign
         self._block = int(block)
         self._channels = 4 * n if velocity else 2 * n
-        self._out: List[tuple] = []
+        # (t, q, qd, qdd, tau, sgn) of each processed block
+        self._out: List[Tuple[NDArray[np.float64], ...]] = []
         self.segments = 0
         self.gaps: List[float] = []
         self.dropped = 0
@@ -164,8 +168,8 @@ class ZeroPhaseDecimator:
 
     # -- input -----------------------------------------------------------------------
 
-    def push(self, t: np.ndarray, q: np.ndarray, qd: Optional[np.ndarray],
-             tau: np.ndarray) -> None:
+    def push(self, t: NDArray[np.float64], q: NDArray[np.float64],
+             qd: Optional[NDArray[np.float64]], tau: NDArray[np.float64]) -> None:
         """Add raw samples: stamps t (k,) [s] and arrays k x n (qd None without velocity).
 
         Stamps must increase; a sample whose stamp does not is dropped and counted.
@@ -194,14 +198,14 @@ class ZeroPhaseDecimator:
             self._append(t[a:b], values[a:b])
             self._last_t = float(t[b - 1])
 
-    def _append(self, t: np.ndarray, values: np.ndarray) -> None:
+    def _append(self, t: NDArray[np.float64], values: NDArray[np.float64]) -> None:
         if not self._segment_open:
             self._segment_open = True
             self.segments += 1
             self._t0 = float(t[0])
             self._raw = (t[:1], values[:1])
             self._next = 0
-            self._buffer: List[np.ndarray] = []
+            self._buffer: List[NDArray[np.float64]] = []
             self._buffered = 0
             self._start = 0
             self._emitted = 0

@@ -29,9 +29,11 @@ joints and locked positions, is the identified one. Links that no chosen joint m
 from typing import Dict
 from typing import List
 from typing import Sequence
+from typing import Tuple
 import xml.etree.ElementTree as ElementTree
 
 import numpy as np
+from numpy.typing import NDArray
 
 from manip_dynamics.core.urdf_tree import parse_urdf_tree
 
@@ -61,7 +63,7 @@ def bodies(urdf: str, joints: Sequence[str]) -> Dict[str, tuple]:
     return out
 
 
-def at_com(params: np.ndarray) -> tuple:
+def at_com(params: NDArray[np.float64]) -> Tuple[float, NDArray[np.float64], NDArray[np.float64]]:
     """Return (mass [kg], CoM [m], 3x3 inertia about the CoM [kg·m^2]) of ten parameters."""
     m = float(params[0])
     c = np.asarray(params[1:4], dtype=float) / m
@@ -70,8 +72,8 @@ def at_com(params: np.ndarray) -> tuple:
     return m, c, inertia - m * (float(c @ c) * np.eye(3) - np.outer(c, c))
 
 
-def _set_inertial(link: ElementTree.Element, mass: float, com: np.ndarray,
-                  inertia: np.ndarray) -> None:
+def _set_inertial(link: ElementTree.Element, mass: float, com: NDArray[np.float64],
+                  inertia: NDArray[np.float64]) -> None:
     inertial = link.find('inertial')
     indent = link.text if link.text and not link.text.strip() else '\n    '
     if inertial is None:
@@ -95,7 +97,7 @@ def _set_inertial(link: ElementTree.Element, mass: float, com: np.ndarray,
     inertial[-1].tail = indent
 
 
-def write_identified_urdf(urdf: str, joints: Sequence[str], links: np.ndarray) -> str:
+def write_identified_urdf(urdf: str, joints: Sequence[str], links: NDArray[np.float64]) -> str:
     """Return the nominal URDF with each chosen joint's body set to identified parameters.
 
     Args:
