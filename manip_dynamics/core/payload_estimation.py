@@ -51,19 +51,32 @@ stillness tolerances admit.
 import collections
 import dataclasses
 import math
+from typing import Any
 from typing import Deque
+from typing import Dict
+from typing import List
+from typing import Mapping
 from typing import Optional
+from typing import Sequence
 from typing import Tuple
+from typing import TYPE_CHECKING
+from typing import Union
 
 import numpy as np
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 
 from manip_dynamics.core.errors import DimensionError
 from manip_dynamics.core.errors import NonFiniteError
 from manip_dynamics.core.payload import Payload
 from manip_dynamics.core.payload import payload_regressor
+from manip_dynamics.core.payload import PayloadValues
 from manip_dynamics.core.payload import validate_payload
 from manip_dynamics.core.payload import ZERO_INERTIA
 from manip_dynamics.core.values import number
+
+if TYPE_CHECKING:
+    from manip_dynamics.core.model import DynamicsModel
 
 #: Quasi-static samples of one pose are summed in bins of at most this duration [s];
 #: the window drops whole bins, so it may drop up to this much of its oldest data.
@@ -78,6 +91,9 @@ MASS_RESOLUTION = 1e-3
 #: Default largest condition number of the column-scaled regressor (see the tests).
 MAX_CONDITION = 100.0
 PARAMETER_NAMES = ('mass', 'mass·com.x', 'mass·com.y', 'mass·com.z')
+
+#: A payload the residual was computed with: (mass, com) or (mass, com, inertia).
+ConfiguredPayload = Union[Tuple[float, ArrayLike], PayloadValues]
 
 
 @dataclasses.dataclass
@@ -127,7 +143,7 @@ class PayloadEstimate:
         return Payload(self.mass, self.com, self.inertia)
 
 
-def _positive(name, value):
+def _positive(name: str, value: float) -> float:
     return number(f'payload_estimation.{name}', value, 'must be finite and > 0',
                   lambda x: x > 0.0)
 
@@ -137,14 +153,16 @@ class _Bin:
 
     __slots__ = ('pose', 'stretch', 't_first', 't_last', 'count', 't', 'q', 'r', 'qdd')
 
-    def __init__(self, pose, stretch, t, q, r, qdd):
+    def __init__(self, pose: int, stretch: int, t: float, q: NDArray[np.float64],
+                 r: NDArray[np.float64], qdd: NDArray[np.float64]) -> None:
         self.pose = pose
         self.stretch = stretch
         self.t_first = self.t_last = self.t = t
         self.count = 1
         self.q, self.r, self.qdd = q.copy(), r.copy(), qdd.copy()
 
-    def add(self, t, q, r, qdd):
+    def add(self, t: float, q: NDArray[np.float64], r: NDArray[np.float64],
+            qdd: NDArray[np.float64]) -> None:
         self.t_last = t
         self.count += 1
         self.t += t
@@ -168,12 +186,13 @@ class _Pose:
 
     count: int
     still: float
-    q: np.ndarray
-    r: np.ndarray
-    qdd_model: np.ndarray
-    qdd: np.ndarray
+    q: NDArray[np.float64]
+    r: NDArray[np.float64]
+    qdd_model: NDArray[np.float64]
+    qdd: NDArray[np.float64]
 
-    def static(self, B, B_added=None):
+    def static(self, B: NDArray[np.float64],
+               B_added: Optional[NDArray[np.float64]] = None) -> NDArray[np.float64]:
         """Return the mean residual less the inertial torque of the mean qdd [N·m].
 
         Args:
@@ -226,9 +245,11 @@ class PayloadEstimator:
             regressor (the fit is refused above it: the poses do not determine it).
     """
 
-    def __init__(self, model, window=120.0, qd_tol=0.02, qdd_tol=0.2, accel_span=0.05,
-                 max_gap=1.0, pose_tol=0.02, min_pose_duration=0.2, min_samples=10,
-                 min_orientations=3, orientation_angle=20.0, max_condition=MAX_CONDITION):
+    def __init__(self, model: 'DynamicsModel', window: float = 120.0, qd_tol: float = 0.02,
+                 qdd_tol: float = 0.2, accel_span: float = 0.05, max_gap: float = 1.0,
+                 pose_tol: float = 0.02, min_pose_duration: float = 0.2, min_samples: int = 10,
+                 min_orientations: int = 3, orientation_angle: float = 20.0,
+                 max_condition: float = MAX_CONDITION) -> None:
         self.model = model
         self.window = _positive('window', window)
         self.qd_tol = _positive('qd_tol', qd_tol)
@@ -248,20 +269,20 @@ class PayloadEstimator:
     def reset(self) -> None:
         """Forget every sample (call it when the payload or model changes, and per estimate)."""
         # (t, q, qd or None): judging qdd
-        self._history: Deque[Tuple[float, np.ndarray, Optional[np.ndarray]]] = \
+        self._history: Deque[Tuple[float, NDArray[np.float64], Optional[NDArray[np.float64]]]] = \
             collections.deque()
         # (t, q, r, qdd) still, to be confirmed
-        self._pending: Deque[Tuple[float, np.ndarray, np.ndarray, np.ndarray]] = \
-            collections.deque()
+        self._pending: Deque[Tuple[float, NDArray[np.float64], NDArray[np.float64],
+                                   NDArray[np.float64]]] = collections.deque()
         self._bins: Deque[_Bin] = collections.deque()  # in stamp order
         self._pose = -1
-        self._pose_q = None
+        self._pose_q: Optional[NDArray[np.float64]] = None
         self._stretch = 0                     # counts the interruptions of stillness
-        self._last = None
+        self._last: Optional[float] = None
         self.received = 0
         self.moving = 0
 
-    def _vector(self, x, what):
+    def _vector(self, x: ArrayLike, what: str) -> NDArray[np.float64]:
         x = np.array(x, dtype=float).reshape(-1)  # a copy: callers reuse their buffers
         if x.size != self._n:
             raise DimensionError(what, x.size, self._n)
@@ -270,7 +291,8 @@ class PayloadEstimator:
                                  self.model.joint_names)
         return x
 
-    def add(self, t, q, qd, tau_residual, qdd=None) -> bool:
+    def add(self, t: float, q: ArrayLike, qd: Optional[ArrayLike], tau_residual: ArrayLike,
+            qdd: Optional[ArrayLike] = None) -> bool:
         """Add one sample; return whether it is judged quasi-static.
 
         A quasi-static sample is kept, and used once the next ``accel_span``
@@ -317,7 +339,7 @@ class PayloadEstimator:
             self._bins.popleft()
         return still
 
-    def _judge(self, t, q, qd):
+    def _judge(self, t: float, q: NDArray[np.float64], qd: Optional[NDArray[np.float64]]) -> bool:
         history = self._history
         reach = t - self.accel_span
         while len(history) >= 2 and history[1][0] <= reach:
@@ -334,7 +356,8 @@ class PayloadEstimator:
             return False
         return np.max(np.abs(qd - ref[2])) <= self.qdd_tol * (t - ref[0])
 
-    def _keep(self, t, q, r, a):
+    def _keep(self, t: float, q: NDArray[np.float64], r: NDArray[np.float64],
+              a: NDArray[np.float64]) -> None:
         if self._pose_q is None or np.max(np.abs(q - self._pose_q)) > self.pose_tol:
             self._pose += 1
             self._pose_q = q
@@ -345,7 +368,7 @@ class PayloadEstimator:
         else:
             last.add(t, q, r, a)
 
-    def _poses(self):
+    def _poses(self) -> Tuple[int, List[_Pose]]:
         """Return (samples, [_Pose]) of the window, in the order the poses were held.
 
         In each still stretch of bins 0..K (K >= 2) with mean stamps t_k, the mean
@@ -358,14 +381,14 @@ class PayloadEstimator:
         if self._last is None:
             return 0, []
         cutoff = self._last - self.window
-        stretches = {}
+        stretches: Dict[Tuple[int, int], List[_Bin]] = {}
         samples = 0
         for b in self._bins:
             if b.t_first < cutoff:
                 continue
             samples += b.count
             stretches.setdefault((b.pose, b.stretch), []).append(b)
-        poses = {}
+        poses: Dict[int, List[Any]] = {}
         n = self._n
         for (pose, _), bins in stretches.items():
             # count, still [s], sums of q, r and model qdd; then the time [s] and the
@@ -398,7 +421,7 @@ class PayloadEstimator:
                                  np.zeros(n)))
         return samples, out
 
-    def _still_list(self, poses):
+    def _still_list(self, poses: Sequence[_Pose]) -> str:
         """Return how long each pose was still, and how long it needed to be, as text."""
         listed = ', '.join(f'{p.still:.2f}' for p in poses[:LISTED_POSES])
         if len(poses) > LISTED_POSES:
@@ -407,7 +430,7 @@ class PayloadEstimator:
                 f'of samples with |qd| <= {self.qd_tol:g} and |qdd| <= {self.qdd_tol:g} '
                 f'({self.accel_span:g} s before and after each)')
 
-    def estimate(self, configured=None) -> PayloadEstimate:
+    def estimate(self, configured: Optional[ConfiguredPayload] = None) -> PayloadEstimate:
         """Fit the payload the quasi-static samples in the window reveal.
 
         Args:
@@ -435,15 +458,17 @@ class PayloadEstimator:
                 f'{self.qdd_tol:g}{listed}); hold the arm still in each orientation',
                 samples=samples, still=still)
         held = [p for p in poses if p.count >= 2 and p.still >= self.min_pose_duration]
-        directions = []
-        rows, B = [], []
+        directions: List[NDArray[np.float64]] = []
+        rows: List[NDArray[np.float64]] = []
+        B: List[NDArray[np.float64]] = []
         for p in held:
             rows.append(payload_regressor(model, p.q))
             B.append(model.inertia(p.q))
             R, _ = model.frame_placement(p.q, model.end_effector_frame)
             directions.append(R.T @ g0 / np.linalg.norm(g0))
         distinct = _distinct(directions, math.radians(self.orientation_angle))
-        counts = dict(samples=samples, poses=len(held), orientations=distinct, still=still)
+        counts: Dict[str, Any] = dict(samples=samples, poses=len(held), orientations=distinct,
+                                      still=still)
         if distinct < self.min_orientations:
             return PayloadEstimate(
                 False, f'{distinct} distinct end-effector orientations of the '
@@ -472,8 +497,10 @@ class PayloadEstimator:
             phi = phi0 + phi1
         m = float(phi[0])
         m_std = float(math.sqrt(cov[0, 0]))
-        common = dict(added_mass=float(phi1[0]), added_moment=tuple(phi1[1:].tolist()),
-                      residual_rms=rms, condition=condition, mass_std=m_std, **counts)
+        mx, my, mz = (float(v) for v in phi1[1:])
+        common: Dict[str, Any] = dict(added_mass=float(phi1[0]), added_moment=(mx, my, mz),
+                                      residual_rms=rms, condition=condition, mass_std=m_std,
+                                      **counts)
         floor = max(MASS_RESOLUTION, 3.0 * m_std) if math.isfinite(m_std) else MASS_RESOLUTION
         if m < -floor:
             return PayloadEstimate(
@@ -492,11 +519,14 @@ class PayloadEstimator:
                 f'{c[2]:.4f}] m (± [{c_std[0]:.2g}, {c_std[1]:.2g}, {c_std[2]:.2g}]) in '
                 f'{model.end_effector_frame}, inertia not estimated (zeros); '
                 f'{_quality(common)}')
-        return PayloadEstimate(True, text, mass=m, com=tuple(c.tolist()),
-                               com_std=tuple(c_std.tolist()), **common)
+        x, y, z = (float(v) for v in c)
+        x_std, y_std, z_std = (float(v) for v in c_std)
+        return PayloadEstimate(True, text, mass=m, com=(x, y, z),
+                               com_std=(x_std, y_std, z_std), **common)
 
 
-def _added_inertia(model, q, phi, phi0):
+def _added_inertia(model: 'DynamicsModel', q: NDArray[np.float64], phi: NDArray[np.float64],
+                   phi0: NDArray[np.float64]) -> NDArray[np.float64]:
     """Return B(q) of the point mass phi less that of phi0 ([m, m c], m > 0) [kg·m^2].
 
     The velocity of the point c of the end effector is J_c qd, J_c = J_P - S(R c) J_O,
@@ -514,7 +544,8 @@ def _added_inertia(model, q, phi, phi0):
     return B
 
 
-def _least_squares(Y, r):
+def _least_squares(Y: NDArray[np.float64], r: NDArray[np.float64]) \
+        -> Tuple[NDArray[np.float64], NDArray[np.float64], float, float, str]:
     """Fit phi1 to r = Y phi1; return (phi1, covariance, RMS, condition, weakest name).
 
     Columns are scaled by units, the mass column alone and the three m·c
@@ -538,15 +569,15 @@ def _least_squares(Y, r):
     return phi1, cov, float(np.sqrt(np.mean(error ** 2))), condition, weakest
 
 
-def _quality(values):
+def _quality(values: Mapping[str, Any]) -> str:
     return (f"fit over {values['poses']} poses ({values['orientations']} distinct "
             f"orientations, {values['samples']} samples), residual RMS "
             f"{values['residual_rms']:.3g} N·m, condition {values['condition']:.3g}")
 
 
-def _distinct(directions, angle):
+def _distinct(directions: Sequence[NDArray[np.float64]], angle: float) -> int:
     """Count directions (unit vectors) differing pairwise by >= angle [rad], greedily."""
-    kept = []
+    kept: List[NDArray[np.float64]] = []
     limit = math.cos(angle)
     for d in directions:
         if all(float(d @ k) < limit for k in kept):
