@@ -19,9 +19,9 @@
   sample that carries efforts for every joint. Its residual is the inverse-dynamics
   residual tau_meas - tau, tau = B qdd + C qd + F_v qd + F_s sign(qd) + g (+ J^T h of a
   known wrench) with the configured payload, which needs only tau (always computed:
-  ~/torques carries it). The estimator's own judgement costs ~11-16 us per call, so the
-  feed averages the samples of each :data:`FEED_PERIOD` (a few in-place sums per sample,
-  ~3.5 us at 1 kHz with the amortised call) and hands the estimator one
+  ~/torques carries it). The estimator's judgement of a sample is too costly for every
+  sample of a kHz stream on the hot path, so the feed averages the samples of each
+  :data:`FEED_PERIOD` (a few in-place sums per sample) and hands the estimator one
   average per period: at most 100 calls per second whatever the input rate, with the
   noise of every sample averaged in. It restarts when something the residual depends
   on changes (see :meth:`PayloadFeed.configure`).
@@ -32,29 +32,49 @@
 """
 
 import traceback
+from typing import Any
+from typing import Callable
+from typing import Dict
+from typing import Mapping
+from typing import Optional
+from typing import Tuple
+from typing import TYPE_CHECKING
 
 from geometry_msgs.msg import InertiaStamped
 import numpy as np
+from numpy.typing import NDArray
+from rclpy.node import Node
+from rclpy.publisher import Publisher
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.estimation import external_torques
 from manip_dynamics.core.payload import param_set_snippet
+from manip_dynamics.core.payload import Payload
 from manip_dynamics.core.payload import validate_payload
 from manip_dynamics.core.payload import yaml_snippet
+from manip_dynamics.core.payload_estimation import PayloadEstimate
 from manip_dynamics.core.payload_estimation import PayloadEstimator
+from manip_dynamics.core.terms import DynamicsTerms
 from manip_dynamics.node.estimators import OLDER_LIMIT
+from manip_dynamics.node.schema import Snapshot
+
+if TYPE_CHECKING:
+    from manip_dynamics.core.model import DynamicsModel
+    from manip_dynamics.node.outputs import Sample
+    from manip_dynamics.node.serve import SampleServer
+    from manip_dynamics.node.served_model import ServedModel
 
 #: Samples stamped within this span are averaged into one estimator sample [s].
 FEED_PERIOD = 0.01
 
 
-def _payload_in_use(params):
+def _payload_in_use(params: Snapshot) -> Payload:
     payload = params.payload
     return validate_payload(payload.mass, payload.com, payload.inertia)
 
 
 #: What the residual depends on, by snapshot field: a change restarts the estimator.
-RESIDUAL_INPUTS = {
+RESIDUAL_INPUTS: Dict[str, Callable[[Snapshot], Any]] = {
     'payload': _payload_in_use,
     'gravity': lambda params: params.gravity,
     'friction': lambda params: params.friction,
@@ -85,7 +105,7 @@ class PayloadFeed:
     needs = frozenset({'tau'})
     needs_efforts = True
 
-    def __init__(self, model):
+    def __init__(self, model: 'DynamicsModel') -> None:
         n = model.n
         self.estimator = PayloadEstimator(model)
         self._q = np.zeros(n)
@@ -102,10 +122,11 @@ class PayloadFeed:
         self.restarted = 'at start-up'
         self.older = 0
         self.clock_resets = 0
-        self._last = None
+        self._last: Optional[float] = None
         self._older_run = 0
 
-    def add(self, terms, sample, qd):
+    def add(self, terms: DynamicsTerms, sample: 'Sample',
+            qd: Optional[NDArray[np.float64]]) -> None:
         """Feed one accepted sample with efforts (the hot path: in-place sums only).
 
         Args:
@@ -130,6 +151,7 @@ class PayloadFeed:
             self._flush()
         # The raw inverse-dynamics residual, not the sample's tau_ext: that one may be
         # the momentum observer's, or tared by ~/reset_estimator.
+        assert sample.tau_meas is not None  # needs_efforts: only samples with efforts
         residual = external_torques(sample.tau_meas, terms, out=self._residual)
         if self._count == 0:
             self._t0 = self._t_sum = t
@@ -155,7 +177,7 @@ class PayloadFeed:
             self.stamps = (self.stamps[0], t)
         self.received += 1
 
-    def _flush(self):
+    def _flush(self) -> None:
         count, self._count = self._count, 0
         qd = self._qd / count if self._velocity else None
         try:
@@ -164,13 +186,13 @@ class PayloadFeed:
         except DynamicsError:
             pass  # a non-finite average (overflowing inputs): the period is left out
 
-    def estimate(self):
+    def estimate(self) -> PayloadEstimate:
         """Return the core PayloadEstimate of what was fed (the caller then resets)."""
         if self._count:
             self._flush()
         return self.estimator.estimate()
 
-    def reset(self, why):
+    def reset(self, why: str) -> int:
         """Forget every sample; return how many samples with efforts were forgotten.
 
         Args:
@@ -187,7 +209,7 @@ class PayloadFeed:
         self._older_run = 0
         return forgotten
 
-    def configure(self, params, previous):
+    def configure(self, params: Snapshot, previous: Optional[Snapshot]) -> None:
         """Apply a parameter snapshot; restart if the residual's model changed.
 
         Samples before and after a change of the configured payload, gravity, friction or
@@ -207,7 +229,7 @@ class PayloadFeed:
             self.reset(f'when {", ".join(changed)} changed')
 
 
-def inertia_message(frame, payload):
+def inertia_message(frame: str, payload: Payload) -> InertiaStamped:
     """Return an InertiaStamped of a payload (mass, com, inertia) in ``frame``'s axes."""
     msg = InertiaStamped()
     msg.header.frame_id = frame
@@ -228,20 +250,21 @@ class PayloadFeature:
         topics: The node's publishers by name (``~/payload``, ``~/estimated_payload``).
     """
 
-    def __init__(self, node, server, topics):
+    def __init__(self, node: Node, server: 'SampleServer',
+                 topics: Mapping[str, Publisher]) -> None:
         self._node = node
         self._server = server
         self._payload = topics['~/payload']
         self._estimated = topics['~/estimated_payload']
 
-    def publish(self, served):
+    def publish(self, served: 'ServedModel') -> None:
         """Publish the payload in use on ~/payload (at start, on every change, new model)."""
         model = served.model
         msg = inertia_message(model.end_effector_frame, model.payload)
         msg.header.stamp = self._node.get_clock().now().to_msg()
         self._payload.publish(msg)
 
-    def reset(self):
+    def reset(self) -> Optional[str]:
         """Restart the payload estimator (``~/reset_estimator``).
 
         Returns:
@@ -254,7 +277,7 @@ class PayloadFeature:
         forgotten = served.payload_feed.reset('on ~/reset_estimator')
         return f'restarted ({forgotten} samples with efforts forgotten)'
 
-    def on_estimate(self, request, response):
+    def on_estimate(self, request: Any, response: Any) -> Any:
         """Serve ``~/estimate_payload`` (std_srvs/Trigger)."""
         try:
             response.success, response.message = self.estimate()
@@ -266,7 +289,7 @@ class PayloadFeature:
             response.message = f'internal error: {type(err).__name__}: {err}'
         return response
 
-    def estimate(self):
+    def estimate(self) -> Tuple[bool, str]:
         """Fit the payload, publish it on success and restart; return (success, message)."""
         served = self._server.served
         if served is None:
@@ -296,6 +319,7 @@ class PayloadFeature:
                          'the estimate needs one stream of increasing stamps')
             return False, f'{result.message}. {what}. {restart}'
         payload = result.payload
+        assert payload is not None  # result.success
         model = served.model
         msg = inertia_message(model.end_effector_frame, payload)
         msg.header.stamp = self._node.get_clock().now().to_msg()
