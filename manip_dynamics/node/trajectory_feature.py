@@ -49,17 +49,24 @@ import traceback
 from typing import Any
 from typing import Deque
 from typing import List
+from typing import Mapping
 from typing import Optional
 from typing import Tuple
+from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
+from rclpy.node import Node
+from rclpy.publisher import Publisher
 
 from manip_dynamics.core.errors import DynamicsError
 from manip_dynamics.core.trajectory import fit
 from manip_dynamics.core.trajectory.assessment import assess
 from manip_dynamics.core.trajectory.efforts import PathDynamics
 from manip_dynamics.node import trajectory_wire
+
+if TYPE_CHECKING:
+    from manip_dynamics.node.serve import SampleServer
 
 #: The topics, as the interface table names them.
 TRAJECTORY = '~/trajectory'
@@ -102,7 +109,8 @@ class TrajectoryFeature:
         answered: Trajectories whose check was published.
     """
 
-    def __init__(self, node: Any, server: Any, topics: dict):
+    def __init__(self, node: Node, server: 'SampleServer',
+                 topics: Mapping[str, Publisher]) -> None:
         self._name = f'{node.get_fully_qualified_name()}: trajectory'
         self._logger = node.get_logger()
         self._server = server
