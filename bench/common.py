@@ -105,3 +105,8 @@ def percentiles(samples):
 def load_average():
     """Return the 1-minute load average."""
     return os.getloadavg()[0]
+
+
+#: rclpy arguments of the benchmarks' in-process nodes: warnings and errors only, so that
+#: ``make bench`` prints its progress, not every node's start-up lines.
+QUIET = ['bench', '--ros-args', '--log-level', 'warn']

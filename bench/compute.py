@@ -61,6 +61,7 @@ from bench.cases import states
 from bench.common import isolate
 from bench.common import machine
 from bench.common import MODELS
+from bench.common import QUIET
 import numpy as np
 import rclpy
 
@@ -217,7 +218,7 @@ def run(quick=False):
     """Run every compute benchmark; return a JSON-able dict."""
     samples = 4000 if quick else 20000
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(args=QUIET, context=context)
     gc.collect()
     try:
         results = {'package': manip_dynamics.__file__, 'samples': samples, 'compute': [],

@@ -51,6 +51,7 @@ import time
 from bench.common import isolate
 from bench.common import load_average
 from bench.common import machine
+from bench.common import QUIET
 from bench.common import REPO
 import numpy as np
 
@@ -212,7 +213,7 @@ def publish(args):
         (0, 0), '', PANDA, q, qd, qdd, np.zeros((args.points, 0)),
         *trajectory_wire.durations(t)))
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(args=QUIET, context=context)
     node = rclpy.create_node(f'bench_trajectory_{os.getpid()}', context=context)
     publisher = node.create_publisher(JointTrajectory, args.topic, TRAJECTORY_QOS)
     deadline = time.monotonic() + 30.0
@@ -246,7 +247,7 @@ def pause(quick):
     for retiming_mode in ('uniform', 'time_optimal'):
         namespace = f'/bench_trajectory_{os.getpid()}_{retiming_mode}'
         context = rclpy.Context()
-        rclpy.init(context=context)
+        rclpy.init(args=QUIET, context=context)
         overrides = [Parameter('payload.mass', value=PAYLOAD[0]),
                      Parameter('payload.com', value=list(PAYLOAD[1])),
                      Parameter('friction.viscous', value=VISCOUS),
