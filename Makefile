@@ -4,7 +4,9 @@
 #                         source and a live terminal view; Ctrl-C stops all (ROBOT=ur5: UR5)
 #   make node             only dynamics_node on config/$(ROBOT).yaml
 #   make plot             write dynamics_$(ROBOT).png: tau split into its terms, and the energies
-#   make test             the whole test suite
+#   make test             the whole test suite; TESTS=<paths or node ids> runs only those,
+#                         e.g. make test TESTS=test/core/test_terms.py (doc/contributing.md)
+#   make test-core        the tests that need no ROS (core, tools), with ROS unimportable
 #   make lint             flake8, pep257, copyright and xmllint tests, then mypy (setup.cfg)
 #   make terms            print the dynamic terms of $(ROBOT) at a sample state
 #   make identify         identification with no robot: excite, record and identify a simulated
@@ -21,11 +23,15 @@ STAMP := $(VENV)/.installed
 ROBOT ?= panda
 CONFIG ?= config/$(ROBOT).yaml
 PYTEST_ARGS ?=
+#: What `make test` runs: paths or pytest node ids (test/x.py::test_y), space-separated.
+TESTS ?= test
+#: What `make test-core` runs: the tests that need no rclpy and no DDS.
+CORE_TESTS ?= test/core test/tools test/node/test_resets.py
 # Keep DDS discovery on this machine.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export RCUTILS_COLORIZED_OUTPUT ?= 0
 
-.PHONY: venv run node plot test terms lint docs clean identify
+.PHONY: venv run node plot test test-core terms lint docs clean identify
 
 venv: $(STAMP)
 
@@ -53,7 +59,10 @@ identify: $(STAMP)
 	$(BIN)/python -m manip_dynamics.demo.identify_loop --config $(CONFIG) --output-dir identify_$(ROBOT)
 
 test: $(STAMP)
-	$(BIN)/python -m pytest test $(PYTEST_ARGS)
+	$(BIN)/python -m pytest $(TESTS) $(PYTEST_ARGS)
+
+test-core: $(STAMP)
+	$(BIN)/python -m pytest --no-ros $(CORE_TESTS) $(PYTEST_ARGS)
 
 # Not part of `make test`: timing needs a quiet machine and minutes.
 BENCH_ARGS ?=
