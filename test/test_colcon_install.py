@@ -370,24 +370,28 @@ def test_launch_command_serves_in_a_namespace(built, tmp_path):
     assert code == 0, f'dynamics_node exited {code}:\n{node.output()}'
 
 
-def test_readme_names_what_is_installed(built):
-    """The README's ROS 2 section names only installed paths, and every installed file there."""
+def test_install_doc_names_what_is_installed(built):
+    """doc/install.md and the README name only installed paths; doc/install.md lists every
+    installed file of lib/, config/ and launch/."""
+    with open(os.path.join(REPO, 'doc', 'install.md'), encoding='utf-8') as stream:
+        section = stream.read()
     with open(os.path.join(REPO, 'README.md'), encoding='utf-8') as stream:
-        text = stream.read()
-    section = re.search(r'^## Running on a ROS 2 Jazzy install\n(.*?)(?=^## )', text,
-                        re.S | re.M).group(1)
+        readme = stream.read()
     prefix = built / 'install' / PACKAGE
+    for path in set(re.findall(r'((?:lib|share)/manip_dynamics/[\w./-]*)', readme)):
+        assert (prefix / path).exists(), f'README names {path}: not in the install tree'
     paths = set(re.findall(r'((?:lib|share)/manip_dynamics/[\w./-]*)', section))
     assert len(paths) >= 4, paths
     for path in paths:
-        assert (prefix / path).exists(), f'README names {path}: not in the install tree'
+        assert (prefix / path).exists(), f'doc/install.md names {path}: not installed'
     # The bullets listing a directory's files list exactly what is installed there.
     for directory in ('lib/manip_dynamics/', 'share/manip_dynamics/config/',
                       'share/manip_dynamics/launch/'):
         bullet = re.search(rf'^- `{re.escape(directory)}`: (.*?)(?=^- |\n\n)', section,
                            re.S | re.M)
-        assert bullet, f'README lists no files of {directory}'
+        assert bullet, f'doc/install.md lists no files of {directory}'
         named = set(re.findall(r'`([\w.]+)`', bullet.group(1)))
         installed = set(os.listdir(prefix / directory))
-        assert named == installed, (f'{directory}: README omits {sorted(installed - named)}, '
-                                    f'names {sorted(named - installed)} not installed')
+        assert named == installed, (f'{directory}: doc/install.md omits '
+                                    f'{sorted(installed - named)}, names '
+                                    f'{sorted(named - installed)} not installed')

@@ -13,14 +13,16 @@
 # limitations under the License.
 
 
-"""The README, the configs and the node agree with the one source of each fact.
+"""The docs, the configs and the node agree with the one source of each fact.
 
-Every topic the node publishes or subscribes appears in the README's topic table with
-its type and direction, and vice versa. The parameter schema
-(manip_dynamics/node/dynamics_node_parameters.yaml) is the source of the parameters: the
-README's table is generated from it, the node declares exactly its parameters with their
-descriptors and defaults, config/reference.yaml is generated from it, and the robot and
-demo configs hold only what they change.
+The interface table (manip_dynamics/node/interface.py) is the source of the topics and
+services: the node creates exactly its endpoints, and the README's tables and
+doc/interface.md are generated from it. The parameter schema
+(manip_dynamics/node/dynamics_node_parameters.yaml) is the source of the parameters:
+doc/parameters.md's table and config/reference.yaml are generated from it, the node declares
+exactly its parameters with their descriptors and defaults, and the robot and demo configs
+hold only what they change. The README is a front page that links every doc/ page, and
+every link of the docs resolves.
 """
 
 import difflib
@@ -36,6 +38,9 @@ from manip_dynamics.node import params_files
 from manip_dynamics.node import validators
 from manip_dynamics.node.config import load_config
 from manip_dynamics.node.dynamics_node import DynamicsNode
+from manip_dynamics.node.interface import INTERFACE
+from manip_dynamics.node.interface_docs import details
+from manip_dynamics.node.interface_docs import summary_tables
 from manip_dynamics.node.parameter_docs import generate_parameter_library
 from manip_dynamics.node.parameter_docs import parameter_table
 from manip_dynamics.node.parameter_docs import reference_config
@@ -52,12 +57,17 @@ ROS_OWN_PARAMETERS = {'use_sim_time', 'start_type_description_service'}
 SCHEMA = Schema()
 
 
-def readme_section(title):
-    """Return the text of the README section '## title'."""
-    with open(os.path.join(REPO, 'README.md'), encoding='utf-8') as stream:
-        text = stream.read()
-    match = re.search(rf'^## {re.escape(title)}\n(.*?)(?=^## )', text, re.S | re.M)
-    assert match, f'README has no "## {title}" section'
+def read(*path):
+    """Return the text of a file of the repository."""
+    with open(os.path.join(REPO, *path), encoding='utf-8') as stream:
+        return stream.read()
+
+
+def readme_section(title, path=('README.md',)):
+    """Return the text of the section '## title' of the README (or of another page)."""
+    text = read(*path)
+    match = re.search(rf'^## {re.escape(title)}\n(.*?)(?=^## |\Z)', text, re.S | re.M)
+    assert match, f'{"/".join(path)} has no "## {title}" section'
     return match.group(1)
 
 
@@ -111,30 +121,78 @@ def node_topics(nodes):
             for name, (t, d) in topics.items()}
 
 
-def test_topic_table_matches_node(nodes):
-    """Every topic of the node is in the README with its type and direction, and only those."""
-    documented = {row[0].strip('`'): (row[1], row[2]) for row in
-                  table_rows(readme_section('Topics'))}
+def test_the_node_creates_exactly_the_interface_table(nodes):
+    """Every topic and service of the node is a row of INTERFACE (name, type, direction),
+    and every row is created (robot_description by the node waiting for it)."""
+    rows = {e.name: (e.type_name, e.kind) for e in INTERFACE if e.kind != 'service'}
     actual = node_topics(nodes)
-    assert set(documented) == set(actual), (
-        f'README only: {sorted(set(documented) - set(actual))}; '
-        f'node only: {sorted(set(actual) - set(documented))}')
+    assert set(rows) == set(actual), (
+        f'table only: {sorted(set(rows) - set(actual))}; '
+        f'node only: {sorted(set(actual) - set(rows))}')
     for name, value in actual.items():
-        assert documented[name] == value, f'{name}: README {documented[name]}, node {value}'
+        assert rows[name] == value, f'{name}: table {rows[name]}, node {value}'
+    services = {e.name: e.type_name for e in INTERFACE if e.kind == 'service'}
+    assert node_services(nodes) == services
+
+
+def test_interface_docs_are_generated_from_the_table():
+    """The README's tables and doc/interface.md's details are what the table renders
+    (regenerate with `make docs`), and the README's rows read back as the table's."""
+    readme = read('README.md')
+    assert summary_tables() in readme, 'README interface tables are stale; run `make docs`'
+    assert details() in read('doc', 'interface.md'), \
+        'doc/interface.md is stale; run `make docs`'
+    documented = {row[0].strip('`'): (row[1], row[2]) for row in
+                  table_rows(readme_section('Topics and services'))}
+    for endpoint in INTERFACE:
+        assert endpoint.name in documented, endpoint.name
+        assert documented[endpoint.name][0] == endpoint.type_name, endpoint.name
+        if endpoint.kind != 'service':
+            assert documented[endpoint.name][1] == endpoint.kind, endpoint.name
+        assert len(endpoint.summary) <= 110, f'{endpoint.name}: a one-line summary, please'
 
 
 def test_parameter_table_is_generated_from_the_schema():
-    """The README table is exactly what the schema renders: names, types, defaults, units,
-    ranges, access and descriptions cannot drift (regenerate with `make docs`)."""
-    section = readme_section('Parameters')
+    """doc/parameters.md's table is exactly what the schema renders: names, types, defaults,
+    units, ranges, access and descriptions cannot drift (regenerate with `make docs`)."""
+    section = read('doc', 'parameters.md')
     table = parameter_table(SCHEMA)
     assert table in section, (
-        'README parameter table differs from the schema; run `make docs`:\n'
+        'doc/parameters.md table differs from the schema; run `make docs`:\n'
         + '\n'.join(difflib.unified_diff(
             section[section.find(TABLE_BEGIN):section.find(TABLE_END) + len(TABLE_END)]
-            .splitlines(), table.splitlines(), 'README', 'schema', lineterm='')))
+            .splitlines(), table.splitlines(), 'doc', 'schema', lineterm='')))
     names = {row[0].strip('`') for row in table_rows(section)}
     assert names == {spec.name for spec in SCHEMA.specs}
+
+
+DOC = os.path.join(REPO, 'doc')
+
+
+def test_the_readme_is_a_front_page_linking_every_doc_page():
+    """README: at most 250 lines of at most 300 characters, linking every doc/ page."""
+    readme = read('README.md')
+    lines = readme.splitlines()
+    assert len(lines) <= 250, f'README has {len(lines)} lines'
+    long = [i + 1 for i, line in enumerate(lines) if len(line) > 300]
+    assert not long, f'README lines over 300 characters: {long}'
+    pages = sorted(f for f in os.listdir(DOC) if f.endswith('.md'))
+    missing = [p for p in pages if f'(doc/{p})' not in readme]
+    assert not missing, f'README does not link {missing}'
+
+
+@pytest.mark.parametrize('page', ['README.md'] + sorted(
+    os.path.join('doc', f) for f in os.listdir(DOC) if f.endswith('.md')))
+def test_every_relative_link_of_the_docs_resolves(page):
+    """Every [text](path) link that is not a URL names a file of the repository."""
+    text = read(page)
+    base = os.path.dirname(os.path.join(REPO, page))
+    prose = re.sub(r'^```.*?^```', '', text, flags=re.S | re.M)  # not code blocks
+    for target in re.findall(r'\]\(([^)#\s]+)', prose):
+        if '://' in target:
+            continue
+        assert os.path.exists(os.path.join(base, target)), f'{page}: {target} does not exist'
+    assert 'shared/seed' not in text, f'{page} points outside the repository'
 
 
 def test_node_declares_exactly_the_schema(nodes):
@@ -258,10 +316,8 @@ PARAMETER_SERVICES = {'describe_parameters', 'get_parameter_types', 'get_paramet
                       'get_type_description'}
 
 
-def test_service_table_matches_node(nodes):
-    """Every service of the node besides the parameter services is in the README's
-    Services table with its type, and only those."""
-    documented = {row[0].strip('`'): row[1] for row in table_rows(readme_section('Services'))}
+def node_services(nodes):
+    """Map README-style service name -> type name, the parameter services left out."""
     actual = {}
     for node in nodes:
         for service in node.services:
@@ -269,4 +325,4 @@ def test_service_table_matches_node(nodes):
             if name.rsplit('/', 1)[-1] not in PARAMETER_SERVICES:
                 srv = service.srv_type
                 actual[name] = f'{srv.__module__.split(".")[0]}/{srv.__name__}'
-    assert documented == actual
+    return actual

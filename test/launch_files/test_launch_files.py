@@ -85,13 +85,9 @@ def declared_in_source(path):
 
 
 def readme_section():
-    """Return the README section '## Running on a ROS 2 Jazzy install'."""
-    with open(os.path.join(REPO, 'README.md'), encoding='utf-8') as stream:
-        text = stream.read()
-    match = re.search(r'^## Running on a ROS 2 Jazzy install\n(.*?)(?=^## )', text,
-                      re.S | re.M)
-    assert match, 'README has no "## Running on a ROS 2 Jazzy install" section'
-    return match.group(1)
+    """Return doc/install.md, where the launch files and their arguments are documented."""
+    with open(os.path.join(REPO, 'doc', 'install.md'), encoding='utf-8') as stream:
+        return stream.read()
 
 
 def readme_argument_table(launch_file):

@@ -97,8 +97,8 @@ def test_console_script_writes_the_png(tmp_path):
     assert f'wrote {output} (1500 samples, 7 joints' in done.stdout
     check_png(output)
     check_png(os.path.join(REPO, 'doc', 'push.png'))
-    with open(os.path.join(REPO, 'README.md'), encoding='utf-8') as stream:
-        assert '(doc/push.png)' in stream.read()
+    with open(os.path.join(REPO, 'doc', 'external_torques.md'), encoding='utf-8') as stream:
+        assert '(push.png)' in stream.read()
 
 
 def test_push_is_offline_only(capsys):
