@@ -30,7 +30,7 @@ when stamps are zero the record time is used instead (:attr:`JointStateBag.time_
 Samples whose message lacks a joint, an effort or a velocity the others have, or holds
 a NaN, are skipped and counted (:attr:`JointStateBag.skipped`).
 
-Deserializing every message costs about 30 µs in Python, most of a long bag's reading.
+Deserializing every message in Python is most of the time a long bag takes to read.
 Messages of one shape (the same frame_id, names and array sizes: one driver's stream)
 hold their numbers at the same byte offsets; once rosbags has deserialized one and
 reading it at those offsets gave exactly rosbags' values, the following messages of

@@ -19,16 +19,16 @@ is a megabyte of message and thousands of dynamics evaluations, so nothing of it
 the executor but the hand-over. ``~/trajectory`` is a raw (serialized) subscription: the
 executor only takes the bytes and a :class:`~manip_dynamics.core.trajectory.efforts.
 PathDynamics` (a copy of the model with the payload, gravity and friction configured at
-that moment, about a millisecond) and queues them. One worker thread then decodes the bytes
+that moment) and queues them. One worker thread then decodes the bytes
 with numpy (:mod:`~manip_dynamics.node.trajectory_wire`; rclpy's own conversion would hold
-the GIL for a tenth of a second), computes and checks the efforts in batches
+the GIL for the whole message, many sample periods), computes and checks the efforts in batches
 (:func:`~manip_dynamics.core.trajectory.assessment.assess`), encodes the outputs and
 publishes them serialized. Between batches it sleeps briefly, and while it works the
 interpreter's switch interval is :data:`SWITCH_INTERVAL_S`, so that the executor, which
 needs the GIL for every sample, waits for it no more than about that long.
 
 The time-optimal retiming's packages (toppra, which imports scipy and matplotlib) take
-seconds to import and hold the GIL for up to ~0.15 s at a time meanwhile: they are
+seconds to import and hold the GIL for many sample periods at a time meanwhile: they are
 imported at start-up when ``trajectory.retiming`` is ``time_optimal`` then
 (:meth:`TrajectoryFeature.preload`), else by the worker for the first trajectory that asks
 for a time-optimal retiming (that trajectory's outputs take those seconds longer, and the

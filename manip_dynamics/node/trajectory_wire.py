@@ -14,9 +14,10 @@
 
 """trajectory_msgs/JointTrajectory as serialized (CDR) bytes and as YAML-ready dicts.
 
-A 5000-point JointTrajectory takes rclpy a tenth of a second or more to convert to or
-from Python objects, in one C call that holds the GIL, so every other thread of the
-process (the node's 1 kHz joint_states stream) would stall for that long. The node
+rclpy converts a JointTrajectory to or from Python objects in one C call that holds the
+GIL, which for a planned trajectory of thousands of points lasts many periods of the
+node's 1 kHz joint_states stream: every other thread of the process would stall for that
+long. The node
 therefore takes and publishes these messages serialized, and this module reads and
 writes the bytes with numpy views, in any thread, without rclpy.
 
