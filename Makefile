@@ -25,8 +25,16 @@ CONFIG ?= config/$(ROBOT).yaml
 PYTEST_ARGS ?=
 #: What `make test` runs: paths or pytest node ids (test/x.py::test_y), space-separated.
 TESTS ?= test
-#: What `make test-core` runs: the tests that need no rclpy and no DDS.
-CORE_TESTS ?= test/core test/tools test/node/test_resets.py
+#: Test processes in parallel (pytest-xdist; one file stays in one process): the 2 cores.
+#: JOBS=1 runs them one after the other in this process.
+JOBS ?= 2
+#: What `make test-core` runs: the tests that need no rclpy and no DDS (the tools' tests
+#: that start nodes or build messages left out).
+CORE_TESTS ?= test/core test/identification test/tools test/node/test_resets.py \
+    test/node/test_estimators.py --ignore=test/tools/test_arguments.py \
+    --ignore=test/tools/test_dynamics_trajectory.py --ignore=test/tools/test_excitation_tool.py \
+    --ignore=test/tools/test_identify.py --ignore=test/tools/test_plot_record.py \
+    --deselect=test/identification/test_excitation.py::test_file_is_a_joint_trajectory_message
 # Keep DDS discovery on this machine.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export RCUTILS_COLORIZED_OUTPUT ?= 0
@@ -59,7 +67,7 @@ identify: $(STAMP)
 	$(BIN)/python -m manip_dynamics.demo.identify_loop --config $(CONFIG) --output-dir identify_$(ROBOT)
 
 test: $(STAMP)
-	$(BIN)/python -m pytest $(TESTS) $(PYTEST_ARGS)
+	$(BIN)/python -m pytest $(TESTS) $(if $(filter-out 1,$(JOBS)),-n $(JOBS) --dist loadfile) $(PYTEST_ARGS)
 
 test-core: $(STAMP)
 	$(BIN)/python -m pytest --no-ros $(CORE_TESTS) $(PYTEST_ARGS)

@@ -31,7 +31,15 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 # random domain per run keeps concurrent runs (two CI jobs, a developer's
 # shell) from hearing each other's topics.
 if 'MANIP_DYNAMICS_KEEP_DOMAIN' not in os.environ:
-    os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 100))
+    # Under pytest-xdist each worker (gw0, gw1, ...) is a process of its own, started by
+    # the same controller: one domain each, from the controller's pid and the worker's
+    # number, so that two workers never share one.
+    _worker = os.environ.get('PYTEST_XDIST_WORKER')
+    if _worker:
+        _domain = os.getppid() % 45 * 2 + 1 + int(_worker[2:]) % 2
+    else:
+        _domain = random.SystemRandom().randint(1, 100)
+    os.environ['ROS_DOMAIN_ID'] = str(_domain)
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
 # Participants announce themselves every 0.25 s instead of 3 s (see the file).

@@ -29,7 +29,6 @@ from checks import reference_model_from_urdf
 from checks import welded_urdf
 from manip_dynamics.core.robot_model import urdf_from_file
 from manip_dynamics.core.robot_model import urdf_path_from_robot_name
-from ros_harness import joint_state
 
 PANDA = list(PANDA_ARM)
 #: Six poses whose hand orientations differ (gravity seen from the hand turns by > 20 deg).
@@ -104,6 +103,8 @@ class PayloadArm:
 
 def messages(samples, efforts=True):
     """Turn (t, q, qd, tau) samples into JointState messages stamped t."""
+    from ros_harness import joint_state  # ROS only here: the core tests use the samples
+
     for t, q, qd, tau in samples:
         yield joint_state(PANDA, q, qd, tau if efforts else None,
                           stamp=divmod(int(round(t * 1e9)), 10 ** 9))

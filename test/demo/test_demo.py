@@ -337,8 +337,10 @@ def test_launcher_live_view_recording_and_stop(tmp_path):
     """dynamics_demo: changing torques in the live view, a recording, then SIGINT stops all."""
     ns = namespace('demo')
     model = DynamicsModel.from_robot_name('panda')
+    # 200 Hz: the recorder subscribes to every output, ~15 topics; at the demo's 500 Hz a
+    # busy machine would leave it too little CPU to keep whole samples.
     launcher = Tool(command('dynamics_demo') + ['--robot', 'panda', '--namespace', ns,
-                                                '--refresh', '5'])
+                                                '--refresh', '5', '--rate', '200'])
     try:
         def changing():
             found = tables(launcher.stdout())
