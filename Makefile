@@ -4,7 +4,8 @@
 #                         source and a live terminal view; Ctrl-C stops all (ROBOT=ur5: UR5)
 #   make node             only dynamics_node on config/$(ROBOT).yaml
 #   make plot             write dynamics_$(ROBOT).png: tau split into its terms, and the energies
-#   make test             the whole test suite; TESTS=<paths or node ids> runs only those,
+#   make test             the whole test suite but the linters (make lint); TESTS=<paths or
+#                         node ids> runs only those,
 #                         e.g. make test TESTS=test/core/test_terms.py (doc/contributing.md)
 #   make test-core        the tests that need no ROS (core, tools), with ROS unimportable
 #   make lint             flake8, pep257, copyright and xmllint tests, then mypy (setup.cfg)
@@ -24,7 +25,9 @@ ROBOT ?= panda
 CONFIG ?= config/$(ROBOT).yaml
 PYTEST_ARGS ?=
 #: What `make test` runs: paths or pytest node ids (test/x.py::test_y), space-separated.
-TESTS ?= test
+#: The linters' tests are `make lint`'s (CI runs both).
+LINT_TESTS := test/test_flake8.py test/test_pep257.py test/test_copyright.py test/test_xmllint.py
+TESTS ?= test $(foreach t,$(LINT_TESTS),--ignore=$(t))
 #: Test processes in parallel (pytest-xdist; one file stays in one process): the 2 cores.
 #: JOBS=1 runs them one after the other in this process.
 JOBS ?= 2
@@ -85,7 +88,7 @@ docs: $(STAMP)
 	    --details doc/interface.md
 
 lint: $(STAMP)
-	$(BIN)/python -m pytest test/test_flake8.py test/test_pep257.py test/test_copyright.py test/test_xmllint.py
+	$(BIN)/python -m pytest $(LINT_TESTS)
 	$(BIN)/python -m mypy manip_dynamics
 
 clean:

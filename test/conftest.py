@@ -81,6 +81,21 @@ def pytest_configure(config):
         sys.meta_path.insert(0, _NoRos())
 
 
+#: Folders whose tests start processes first: with the files shared among parallel
+#: processes (make test), the long files start early and the short ones fill the end.
+FIRST = ('demo', 'node', 'tools', 'launch_files')
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """Order the test files by FIRST (a stable sort: each file keeps its own order)."""
+    root = os.path.dirname(os.path.abspath(__file__))
+
+    def rank(item):
+        folder = os.path.relpath(str(item.path), root).split(os.sep)[0]
+        return FIRST.index(folder) if folder in FIRST else len(FIRST)
+    items.sort(key=rank)
+
+
 @pytest.fixture(scope='module')
 def context():
     """Yield a private rclpy Context for in-process nodes (one per test module)."""
