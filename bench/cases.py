@@ -165,7 +165,7 @@ def make_node(context, case, mode='stub'):
     if joints:
         values['joints'] = list(joints)
     if case.wrench:
-        values.update(acceleration_source='topic', wrench_timeout=0.0)
+        values.update(acceleration_source='topic', reference_timeout=0.0, wrench_timeout=0.0)
     node = DynamicsNode(context=context,
                         parameter_overrides=[Parameter(k, value=v) for k, v in values.items()],
                         namespace=f'/bench_compute_{time.monotonic_ns()}')
@@ -186,8 +186,9 @@ def make_node(context, case, mode='stub'):
 def states(model, count=STATES, seed=0, effort=False):
     """Return ``count`` JointState messages and their (q, v) in Pinocchio's order.
 
-    The messages are stamped :data:`PERIOD_NS` apart, as a 1 kHz stream (the stamp steps
-    back once per cycle through them, which restarts what integrates over time).
+    The messages are stamped :data:`PERIOD_NS` apart, as a 1 kHz stream; the timing loops
+    restamp them as they cycle through them (bench.compute.Stamps), so the stamps keep
+    increasing.
     """
     rng = np.random.default_rng(seed)
     lower, upper = model.position_limits

@@ -57,6 +57,7 @@ from bench.cases import GROUPS
 from bench.cases import make_node
 from bench.cases import pair
 from bench.cases import PANDA_EFFORTS
+from bench.cases import PERIOD_NS
 from bench.cases import states
 from bench.common import isolate
 from bench.common import machine
@@ -74,20 +75,43 @@ NEEDS_EFFORTS = {e.name: e.output.needs_efforts for e in OUTPUTS}
 REPO_PREFIX = manip_dynamics.__file__.rsplit('manip_dynamics/', 1)[0]
 
 
+class Stamps:
+    """Gives the JointState of each call a stamp 1 ms after the one before, untimed.
+
+    The messages are reused in a cycle; a stamp that stepped back at each new cycle would
+    restart (or be skipped by) what integrates over time, the momentum observer above all.
+    """
+
+    def __init__(self):
+        self._next = {}
+
+    def __call__(self, key, args):
+        """Stamp ``args[0]`` if it is a JointState (the next stamp of the stream ``key``)."""
+        header = getattr(args[0], 'header', None) if args else None
+        if header is not None:
+            k = self._next.get(key, 0)
+            self._next[key] = k + 1
+            header.stamp.sec, header.stamp.nanosec = divmod(2_000_000_000 + k * PERIOD_NS,
+                                                            1_000_000_000)
+
+
 def time_interleaved(calls, samples, block=500):
     """Time each f(*args) of ``calls`` ((f, [args, ...]), ...) [us], in alternating blocks."""
     clock = time.perf_counter_ns
+    stamp = Stamps()
     times = [np.empty(samples) for _ in calls]
-    for f, args in calls:  # warm-up: caches, lazily built indices
+    for j, (f, args) in enumerate(calls):  # warm-up: caches, lazily built indices
         for i in range(2 * block):
+            stamp(j, args[i % len(args)])
             f(*args[i % len(args)])
     done = 0
     while done < samples:
         stop = min(samples, done + block)
-        for (f, args), t in zip(calls, times):
+        for j, ((f, args), t) in enumerate(zip(calls, times)):
             count = len(args)
             for i in range(done, stop):
                 a = args[i % count]
+                stamp(j, a)
                 t0 = clock()
                 f(*a)
                 t[i] = clock() - t0
@@ -98,10 +122,12 @@ def time_interleaved(calls, samples, block=500):
 def time_paced(calls, samples, gap=0.001):
     """Like time_interleaved, one call at a time, each after ``gap`` seconds of idle."""
     clock = time.perf_counter_ns
+    stamp = Stamps()
     times = [np.empty(samples) for _ in calls]
     for i in range(samples):
-        for (f, args), t in zip(calls, times):
+        for j, ((f, args), t) in enumerate(zip(calls, times)):
             a = args[i % len(args)]
+            stamp(j, a)
             time.sleep(gap)
             t0 = clock()
             f(*a)
@@ -174,6 +200,9 @@ def measure_group(context, cases, mode, samples, paced=False):
             row = summarize(timed[2 * k], timed[2 * k + 1])
             if not paced:
                 node.outputs.refresh()
+                # Stamps after every timed one: the traced sample is served as in the loop.
+                msgs[1].header.stamp.sec, msgs[1].header.stamp.nanosec = 10 ** 6, 0
+                msgs[0].header.stamp.sec, msgs[0].header.stamp.nanosec = 10 ** 6, PERIOD_NS
                 node._on_joint_state(msgs[1])  # the refresh re-reads counts: not traced
                 row['trace'] = trace_counts(lambda: node._on_joint_state(msgs[0]))
             row.update(label=case.label, model=case.model, n=model.n, samples=samples,
@@ -192,11 +221,14 @@ def profile(context, case, samples=20000):
     node = make_node(context, case)
     try:
         msgs, _ = states(node.server.served.model, effort=case.efforts)
+        stamp = Stamps()
         for i in range(1000):
+            stamp(0, (msgs[i % len(msgs)],))
             node._on_joint_state(msgs[i % len(msgs)])
         prof = cProfile.Profile()
         prof.enable()
         for i in range(samples):
+            stamp(0, (msgs[i % len(msgs)],))
             node._on_joint_state(msgs[i % len(msgs)])
         prof.disable()
     finally:
