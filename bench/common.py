@@ -107,6 +107,7 @@ def load_average():
     return os.getloadavg()[0]
 
 
-#: rclpy arguments of the benchmarks' in-process nodes: warnings and errors only, so that
-#: ``make bench`` prints its progress, not every node's start-up lines.
-QUIET = ['bench', '--ros-args', '--log-level', 'warn']
+#: rclpy arguments of the benchmarks' in-process nodes: errors only, so that ``make bench``
+#: prints its progress, not every node's start-up lines or the warnings its random states
+#: provoke (a singular configuration for the wrench estimate, a stale reference).
+QUIET = ['bench', '--ros-args', '--log-level', 'error']
