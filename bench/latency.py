@@ -30,6 +30,7 @@ import argparse
 import itertools
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -339,6 +340,7 @@ def run(quick=False, executors=True):
                                         profile_out=prof, workdir=workdir)
         if os.path.exists(prof):
             results[key] = profile_summary(prof, callback)
+    shutil.rmtree(workdir, ignore_errors=True)
     return results
 
 

@@ -42,6 +42,7 @@ Run: ``python -m bench.trajectory [--quick] [--json FILE]``; the helper role
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -315,6 +316,7 @@ def pause(quick):
             rclpy.try_shutdown(context=context)
         t = np.array(torques, dtype=np.int64)
         sent = np.load(os.path.join(tmp, 'load.npz'))['stamps']
+        shutil.rmtree(tmp, ignore_errors=True)
         gaps = np.diff(t) / 1e6
         busy = np.zeros(gaps.size, dtype=bool)
         sent_busy = 0

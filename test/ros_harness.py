@@ -87,11 +87,15 @@ def node_command():
     return [sys.executable, '-m', 'manip_dynamics.node.dynamics_node']
 
 
+#: Where write_params puts its files unless told otherwise; removed when the test process ends.
+PARAMS_FILES = tempfile.TemporaryDirectory(prefix='manip_dynamics_test_')
+
+
 def write_params(parameters, node_name='dynamics_node', directory=None):
     """Write a --params-file YAML for ``parameters`` (a dict) and return its path."""
     import yaml
 
-    handle, path = tempfile.mkstemp(suffix='.yaml', dir=directory)
+    handle, path = tempfile.mkstemp(suffix='.yaml', dir=directory or PARAMS_FILES.name)
     with os.fdopen(handle, 'w') as stream:
         yaml.safe_dump({node_name: {'ros__parameters': parameters}}, stream)
     return path

@@ -40,6 +40,7 @@ against this node and generated from the schema).
 
 import difflib
 import sys
+import tempfile
 import time
 import traceback
 from typing import Any
@@ -365,13 +366,15 @@ def main(args: Optional[list[str]] = None) -> int:
 
 
 def _run(argv: list[str]) -> int:
-    try:
-        argv, files = params_files.prepare(argv)
-    except ConfigurationError as err:
-        rclpy.logging.get_logger(NODE_NAME).fatal(f'configuration error: {err}')
-        return 1
-    return runtime.run_node(argv, lambda: DynamicsNode(params_files=files), runtime.spin,
-                            NODE_NAME)
+    # The doubles-only copies of params files live as long as the process, not in /tmp.
+    with tempfile.TemporaryDirectory(prefix='dynamics_node_') as directory:
+        try:
+            argv, files = params_files.prepare(argv, directory)
+        except ConfigurationError as err:
+            rclpy.logging.get_logger(NODE_NAME).fatal(f'configuration error: {err}')
+            return 1
+        return runtime.run_node(argv, lambda: DynamicsNode(params_files=files),
+                                runtime.spin, NODE_NAME)
 
 
 if __name__ == '__main__':

@@ -32,6 +32,7 @@ import py_compile
 import re
 import subprocess
 import sys
+import tempfile
 
 import launch_model  # test/launch_model.py
 import pytest
@@ -104,10 +105,15 @@ def readme_argument_table(launch_file):
     return rows
 
 
+#: Where the resolved nodes' parameter files go; removed when the test process ends.
+PARAMETER_FILES = tempfile.TemporaryDirectory(prefix='launch_model_')
+
+
 def resolve(name, **overrides):
     """Load launch/<name> against the stand-ins and resolve it; return {node name: node}."""
     description = launch_model.load_launch_file(launch_path(name))
-    _, nodes = launch_model.resolve(description, {PACKAGE: PREFIX}, overrides)
+    directory = tempfile.mkdtemp(dir=PARAMETER_FILES.name)
+    _, nodes = launch_model.resolve(description, {PACKAGE: PREFIX}, overrides, directory)
     return {node.name: node for node in nodes}
 
 

@@ -102,9 +102,13 @@ def check_payload(node, mass, com, inertia, stamp):
     np.testing.assert_allclose(matrix(out['~/inertia_matrix'], 7), B, atol=1e-10)
 
 
+#: Where this module's params files go; removed when the test process ends.
+PARAMS_FILES = tempfile.TemporaryDirectory(prefix='manip_dynamics_test_')
+
+
 def params_file(document):
     """Write a --params-file YAML document; return its path."""
-    handle, path = tempfile.mkstemp(suffix='.yaml')
+    handle, path = tempfile.mkstemp(suffix='.yaml', dir=PARAMS_FILES.name)
     with os.fdopen(handle, 'w') as stream:
         yaml.safe_dump(document, stream)
     return path
@@ -261,7 +265,7 @@ def test_param_dump_round_trip_restores_every_parameter():
         namespace = first.node.get_namespace()
     for name, value in RUNTIME_VALUES.items():
         assert values[name] == value, name
-    handle, path = tempfile.mkstemp(suffix='.yaml')
+    handle, path = tempfile.mkstemp(suffix='.yaml', dir=PARAMS_FILES.name)
     with os.fdopen(handle, 'w') as stream:
         yaml.dump(document, stream, default_flow_style=False)  # as ros2 param dump does
     with start(params_file=path, args=['-r', f'__ns:={namespace}']) as second:

@@ -26,6 +26,7 @@ the exit code and the output of the installed console script.
 
 import signal
 import subprocess
+import tempfile
 
 import numpy as np
 import pytest
@@ -198,6 +199,20 @@ def test_integers_in_double_arrays_are_read_as_doubles(tmp_path, capfd):
         assert node.get_parameters('gravity', 'payload.com', 'wrench_timeout') == \
             [[0.0, 0.0, -9.81], [0.0, 0.01, 0.0], 1.0]
     assert 'read as doubles' in capfd.readouterr().err
+
+
+def test_the_doubles_only_copy_of_a_params_file_goes_with_the_node(
+        main, tmp_path, monkeypatch):
+    """A file with integers in double arrays is served from a copy, removed at exit."""
+    scratch = tmp_path / 'tmp'
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, 'tempdir', str(scratch))
+    path = write_text(tmp_path, 'mixed.yaml', '/**/dynamics_node:\n  ros__parameters:\n'
+                      '    gravity: [0, 0, -9.81]\n    acceleration_source: guess\n')
+    code, output = main(['--params-file', path])
+    assert_one_configuration_error(code, output, 'acceleration_source: must be one of')
+    assert 'read as doubles' in output
+    assert list(scratch.iterdir()) == []
 
 
 def test_integer_lists_from_yaml_serve_the_model(tmp_path):
