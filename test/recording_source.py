@@ -21,11 +21,6 @@ it joins a real node's. :func:`publish_while` drives it at about 100 Hz while a 
 runs, until a condition holds.
 """
 
-import os
-import signal
-import subprocess
-import sys
-import tempfile
 import time
 
 from builtin_interfaces.msg import Time
@@ -36,14 +31,6 @@ from std_msgs.msg import Header
 
 JOINTS = [f'joint_{i}' for i in range(1, 4)]
 TERMS = ('gravity_torques', 'coriolis_torques', 'friction_torques', 'external_torques')
-MODULES = {'dynamics_record': 'manip_dynamics.demo.recorder',
-           'dynamics_plot': 'manip_dynamics.tools.plot'}
-
-
-def command(name):
-    """Return the argv prefix of one of the package's console scripts."""
-    script = os.path.join(os.path.dirname(sys.executable), name)
-    return [script] if os.path.exists(script) else [sys.executable, '-m', MODULES[name]]
 
 
 class FakeDynamicsNode:
@@ -80,56 +67,6 @@ class FakeDynamicsNode:
         self.energy.publish(Float64MultiArray(data=[0.5 * qd @ self.B @ qd, 10.0 + q[0]]))
         self.inertia.publish(Float64MultiArray(data=[float(x) for x in self.B.ravel()]))
         self.joint_states['torques'].publish(state(sum(terms) + 0.5))
-
-
-class Tool:
-    """A tool run as a subprocess in its own process group, its output kept in files."""
-
-    def __init__(self, argv, cwd=None):
-        self.out = tempfile.TemporaryFile(mode='w+')
-        self.err = tempfile.TemporaryFile(mode='w+')
-        self.proc = subprocess.Popen(argv, stdout=self.out, stderr=self.err, cwd=cwd,
-                                     start_new_session=True)
-
-    @staticmethod
-    def _read(stream):
-        stream.flush()
-        stream.seek(0)
-        return stream.read()
-
-    def stdout(self):
-        """Return what it printed on stdout so far."""
-        return self._read(self.out)
-
-    def stderr(self):
-        """Return what it printed on stderr so far."""
-        return self._read(self.err)
-
-    def output(self):
-        """Return both streams, for failure messages."""
-        return f'--- stdout:\n{self.stdout()[-3000:]}\n--- stderr:\n{self.stderr()[-3000:]}'
-
-    def alive(self):
-        """Say whether it still runs."""
-        return self.proc.poll() is None
-
-    def ctrl_c(self):
-        """Send SIGINT to its whole process group, as a terminal's Ctrl-C does."""
-        os.killpg(self.proc.pid, signal.SIGINT)
-
-    def wait(self, timeout=60.0):
-        """Wait for the exit; return the code (kill and fail after ``timeout`` s)."""
-        try:
-            return self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.close()
-            raise AssertionError(f'still running after {timeout} s:\n{self.output()}')
-
-    def close(self):
-        """Kill the process group if a failed test left it running."""
-        if self.alive():
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait()
 
 
 def publish_while(fake, tool, condition, what, timeout=30.0):

@@ -32,8 +32,6 @@ import os
 import re
 import signal
 import subprocess
-import sys
-import tempfile
 import time
 
 from geometry_msgs.msg import WrenchStamped
@@ -51,11 +49,9 @@ from manip_dynamics.demo.plant import DemoEfforts
 from manip_dynamics.tools import plot
 from manip_dynamics.tools.demo_motion import SAMPLE_WRENCH
 from ros_harness import Probe
+from tool_process import command
+from tool_process import Tool
 
-MODULES = {'demo_joint_states': 'manip_dynamics.demo.demo_source',
-           'dynamics_live_view': 'manip_dynamics.demo.live_view',
-           'dynamics_record': 'manip_dynamics.demo.recorder',
-           'dynamics_demo': 'manip_dynamics.demo.launcher'}
 RATE = 500.0
 #: Slack for a loaded two-core CI machine: 90 % of the nominal rate.
 MIN_RATE = 250.0
@@ -67,78 +63,9 @@ FIRST_TABLES = 15
 HEAD = re.compile(r'input (\d+\.\d) Hz\s+latency (-?\d+\.\d+) ms')
 
 
-def command(name):
-    """Return the argv prefix of one of the package's console scripts."""
-    script = os.path.join(os.path.dirname(sys.executable), name)
-    return [script] if os.path.exists(script) else [sys.executable, '-m', MODULES[name]]
-
-
 def namespace(what):
     """Return a namespace unique to this test process."""
     return f'{what}_{os.getpid()}'
-
-
-class Tool:
-    """A console script run as a subprocess, its stdout and stderr kept in files."""
-
-    def __init__(self, argv):
-        self.name = os.path.basename(argv[0])
-        self.out = tempfile.TemporaryFile(mode='w+')
-        self.err = tempfile.TemporaryFile(mode='w+')
-        self.proc = subprocess.Popen(argv, stdout=self.out, stderr=self.err)
-
-    @staticmethod
-    def _read(stream):
-        stream.flush()
-        stream.seek(0)
-        return stream.read()
-
-    def stdout(self):
-        """Return what the tool printed on stdout so far."""
-        return self._read(self.out)
-
-    def stderr(self):
-        """Return what the tool printed on stderr so far."""
-        return self._read(self.err)
-
-    def output(self):
-        """Return both streams, for failure messages."""
-        return f'--- stdout:\n{self.stdout()[-4000:]}\n--- stderr:\n{self.stderr()[-4000:]}'
-
-    def alive(self):
-        """Say whether the process is still running."""
-        return self.proc.poll() is None
-
-    def wait_for(self, condition, timeout, what):
-        """Poll ``condition()`` until true; fail with ``what`` and the output otherwise."""
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if not self.alive():
-                raise AssertionError(f'{self.name} exited ({self.proc.returncode}) while '
-                                     f'waiting for {what}:\n{self.output()}')
-            if time.monotonic() > deadline:
-                raise AssertionError(f'timed out after {timeout} s waiting for {what}:\n'
-                                     f'{self.output()}')
-            time.sleep(0.1)
-
-    def stop(self, sig=signal.SIGINT, timeout=30.0):
-        """Send ``sig``, wait for the exit and return its code."""
-        if self.alive():
-            self.proc.send_signal(sig)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-                raise AssertionError(f'{self.name} did not exit within {timeout} s of '
-                                     f'{sig!r}:\n{self.output()}')
-        return self.proc.returncode
-
-    def close(self):
-        """Kill the process if a failed test left it running."""
-        if self.alive():
-            self.proc.kill()
-            self.proc.wait()
 
 
 def tables(text):

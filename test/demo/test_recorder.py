@@ -32,12 +32,12 @@ import pytest
 
 from manip_dynamics.demo import recorder
 from manip_dynamics.tools import plot
-from recording_source import command
 from recording_source import FakeDynamicsNode
 from recording_source import publish_until_exit
 from recording_source import publish_while
-from recording_source import Tool
 from ros_harness import Probe
+from tool_process import command
+from tool_process import Tool
 
 
 def node_name(what):

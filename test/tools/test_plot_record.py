@@ -28,12 +28,12 @@ import signal
 import pytest
 
 from manip_dynamics.tools import plot
-from recording_source import command
 from recording_source import FakeDynamicsNode
 from recording_source import publish_until_exit
 from recording_source import publish_while
-from recording_source import Tool
 from ros_harness import Probe
+from tool_process import command
+from tool_process import Tool
 
 COUNT = itertools.count()
 
