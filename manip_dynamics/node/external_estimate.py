@@ -66,7 +66,7 @@ DETECTION_TERMS = ESTIMATE_TERMS | {'J'}
 #: What a skipped sample's stamp says about the stream, for the warning and /diagnostics.
 SKIP_CAUSES = {
     'same_stamp': ('joint_states stamps repeat (each state published twice, or a driver '
-                   'that does not stamp its messages: every stamp 0?)'),
+                   'that stamps at a lower rate than it publishes?)'),
     'older_stamp': ('joint_states stamps go backwards (two publishers on joint_states with '
                     'their own clocks, e.g. a driver and a simulator?)'),
 }
@@ -195,12 +195,12 @@ class ExternalTorques:
                 tau_ext (None if the estimate failed) and in_contact are set.
             log: The node's ThrottledLog (a failed estimate, a contact onset, stamps).
         """
-        stamp = sample.header.stamp
+        sec, nanosec = sample.time()
         if self._sec0 is None:
-            self._sec0 = stamp.sec
+            self._sec0 = sec
         sec0 = self._sec0
         # Relative to the first stamp: 1 ms steps stay exact to 1e-16 s, not 2e-7 s.
-        t = (stamp.sec - sec0) + 1e-9 * stamp.nanosec
+        t = (sec - sec0) + 1e-9 * nanosec
         tau_ext = self.tau_ext
         estimator = self._estimator
         window = self._window

@@ -50,6 +50,7 @@ def classify(err: Exception) -> str:
 CAVEATS = {
     'partial_effort': 'effort with fewer or more entries than name: no estimate from it',
     'without_reference': 'acceleration_source topic without a fresh reference: qdd = 0',
+    'unstamped': 'header stamp 0: the estimators use the receive time',
 }
 
 

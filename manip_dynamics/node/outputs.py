@@ -60,6 +60,24 @@ REFRESH_S = 0.25
 IDLE_S = 0.02
 
 
+def stamp_time(stamp: Any, received: float) -> tuple[int, int, bool]:
+    """Return the time (sec, nanosec, unstamped) of a sample for the estimators.
+
+    The header stamp; for stamp 0 (a driver that does not stamp its messages), the
+    receive time, and unstamped True.
+
+    Args:
+        stamp: The sample's header stamp (builtin_interfaces/Time).
+        received: When the node received the sample [s] (time.monotonic()).
+    """
+    sec = stamp.sec
+    nanosec = stamp.nanosec
+    if sec or nanosec:
+        return sec, nanosec, False
+    whole = int(received)
+    return whole, int((received - whole) * 1e9), True
+
+
 class Sample:
     """What a fill function may read of the current sample besides its terms.
 
@@ -71,10 +89,12 @@ class Sample:
         in_contact: Whether the contact detector is in contact after this sample.
         estimate: The served model's
             :class:`~manip_dynamics.node.external_estimate.ExternalTorques`.
+        received: When the node received the sample [s] (time.monotonic()).
+        unstamped: Whether :meth:`time` fell back on ``received`` (header stamp 0).
     """
 
-    __slots__ = ('header', 'tau_meas', 'tau_ext', 'in_contact', 'estimate', '_terms',
-                 '_wrench')
+    __slots__ = ('header', 'tau_meas', 'tau_ext', 'in_contact', 'estimate', 'received',
+                 'unstamped', '_terms', '_wrench')
 
     def __init__(self) -> None:
         self.header: Any = None
@@ -82,19 +102,32 @@ class Sample:
         self.tau_ext: Optional[NDArray[np.float64]] = None
         self.in_contact = False
         self.estimate: Optional['ExternalTorques'] = None
+        self.received = 0.0
+        self.unstamped = False
         self._terms: Optional[DynamicsTerms] = None
         self._wrench: Optional[WrenchEstimate] = None
 
     def start(self, header: Any, tau_meas: Optional[NDArray[np.float64]], terms: DynamicsTerms,
-              estimate: 'ExternalTorques') -> None:
+              estimate: 'ExternalTorques', received: float) -> None:
         """Begin a new sample."""
         self.header = header
+        self.received = received
+        self.unstamped = False
         self.tau_meas = tau_meas
         self._terms = terms
         self.estimate = estimate
         self.tau_ext = None
         self.in_contact = False
         self._wrench = None
+
+    def time(self) -> tuple[int, int]:
+        """Return the time (sec, nanosec) the estimators integrate over (:func:`stamp_time`).
+
+        :attr:`unstamped` then says whether it is the receive time.
+        """
+        sec, nanosec, unstamped = stamp_time(self.header.stamp, self.received)
+        self.unstamped = self.unstamped or unstamped
+        return sec, nanosec
 
     @property
     def wrench(self) -> Optional[WrenchEstimate]:

@@ -134,8 +134,8 @@ class PayloadFeed:
             sample: The :class:`~manip_dynamics.node.outputs.Sample` (stamp, tau_meas).
             qd: The sample's measured velocities, or None when it had none.
         """
-        stamp = sample.header.stamp
-        t = stamp.sec + 1e-9 * stamp.nanosec
+        sec, nanosec = sample.time()
+        t = sec + 1e-9 * nanosec
         # As the momentum observer: a stamp older than the last one fed is another clock's
         # (two publishers on joint_states) and is skipped; stamps that keep going back are
         # a reset clock, from which the estimator starts afresh.

@@ -45,6 +45,7 @@ from manip_dynamics.node.inputs import ReferenceLatch
 from manip_dynamics.node.inputs import WrenchLatch
 from manip_dynamics.node.outputs import OutputSet
 from manip_dynamics.node.outputs import Sample
+from manip_dynamics.node.outputs import stamp_time
 from manip_dynamics.node.served_model import ServedModel
 
 if TYPE_CHECKING:
@@ -151,7 +152,7 @@ class SampleServer:
             if active.wants_efforts or estimating else None
         sample = self._sample
         header = msg.header
-        sample.start(header, tau_meas, terms, estimate)
+        sample.start(header, tau_meas, terms, estimate, now)
         if estimating:
             if tau_meas is not None:
                 estimate.update(terms, sample, self.log)
@@ -182,6 +183,8 @@ class SampleServer:
                     self.log.warning(f'feed:{type(feed).__name__}',
                                      f'{type(feed).__name__} skipped this sample: '
                                      f'{type(err).__name__}: {err}')
+        if sample.unstamped and source != 'differentiate':
+            self._unstamped()
         self.stats.accept(now, time.perf_counter() - start)
         # q and qd are this sample's own arrays (gathered by index), not the reused
         # message buffers, so a later rejected sample cannot alter them.
@@ -193,10 +196,22 @@ class SampleServer:
                       now: float) -> Optional[NDArray[np.float64]]:
         if source == 'topic':
             return self.reference.current(served, now, served.params.reference_timeout)
-        stamp = msg.header.stamp
-        t = stamp.sec + 1e-9 * stamp.nanosec
+        sec, nanosec, unstamped = stamp_time(msg.header.stamp, now)
+        if unstamped:
+            self._unstamped()
+        t = sec + 1e-9 * nanosec
         assert served.differentiator is not None  # configure() creates it
         return served.differentiator.update(t, np.zeros(served.model.n) if qd is None else qd)
+
+    def _unstamped(self) -> None:
+        """Count and warn about a sample whose stamp 0 the estimators replace."""
+        stats = self.stats
+        stats.caveat('unstamped')
+        self.log.warning('unstamped', 'joint_states header stamp is 0 (a driver that does not '
+                         'stamp its messages?): the estimators and acceleration_source '
+                         'differentiate use the receive time instead, with its jitter '
+                         f'({stats.caveats["unstamped"]} such samples so far); stamp '
+                         'each state with its measurement time')
 
     def _partial_efforts(self, efforts: int, count: int) -> None:
         """Count and warn about a sample whose effort does not cover its names."""

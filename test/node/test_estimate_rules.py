@@ -388,7 +388,7 @@ def held_push(node, push=5.0):
     return node.model.gravity_torques(Q) + external, external
 
 
-@pytest.mark.parametrize('stream', ['all_stamps_zero', 'each_state_twice', 'two_clocks'])
+@pytest.mark.parametrize('stream', ['each_state_twice', 'two_clocks'])
 def test_stamps_that_do_not_advance_are_skipped_and_named(context, stream):
     """A stream whose stamps repeat or go back: no restart at each such sample, a warning
     and a WARN on /diagnostics that name the likely cause, and no contact chatter."""
@@ -400,9 +400,7 @@ def test_stamps_that_do_not_advance_are_skipped_and_named(context, stream):
         onsets, estimates = 0, []
         for k in range(600):
             t = 100.0 + 0.001 * k
-            if stream == 'all_stamps_zero':
-                stamps = [0.0]
-            elif stream == 'each_state_twice':
+            if stream == 'each_state_twice':
                 stamps = [t, t]
             else:  # a second publisher whose clock is 50 ms behind, interleaved
                 stamps = [t, t - 0.05]
@@ -419,16 +417,44 @@ def test_stamps_that_do_not_advance_are_skipped_and_named(context, stream):
         assert 'two publishers' in message and 'two publishers' in text, (message, text)
         assert int(values['samples_skipped_older_stamp']) == 600
     else:
-        assert 'does not stamp' in message and 'every stamp 0' in text, (message, text)
-        assert int(values['samples_skipped_same_stamp']) >= 599
+        assert 'published twice' in message and 'published twice' in text, (message, text)
+        assert int(values['samples_skipped_same_stamp']) == 600
     assert values['restarts'] == '1', 'only the first sample starts the observer'
-    if stream == 'all_stamps_zero':
-        assert not np.any(estimates), 'no time passes between unstamped samples'
-        assert onsets == 0
-    else:
-        # One stream of increasing stamps integrates: the push is seen, one onset.
-        assert_allclose(estimates[-1], step(0.599, 0.0, 50.0, external), 1e-9, 'the push')
-        assert onsets == 1, f'{onsets} contact onsets: chatter'
+    # One stream of increasing stamps integrates: the push is seen, one onset.
+    assert_allclose(estimates[-1], step(0.599, 0.0, 50.0, external), 1e-9, 'the push')
+    assert onsets == 1, f'{onsets} contact onsets: chatter'
+
+
+def test_unstamped_samples_are_integrated_over_their_receive_time(context):
+    """Every stamp 0 (a driver that does not stamp): the observer integrates over the
+    receive time, so a push is seen, with a warning and a WARN that say so."""
+    node = harness(context, contact__torque_thresholds=[3.0] * 7)
+    warnings = Warnings(node)
+    try:
+        names = node.model.joint_names
+        tau, external = held_push(node)
+        start = time.monotonic()
+        for k in range(400):
+            out = node.sample(hold(names, Q, tau, 0.0), refresh=k == 0)
+            next_sample = start + 0.002 * (k + 1)  # 500 Hz, as a driver would send
+            while time.monotonic() < next_sample:
+                time.sleep(0.0005)
+        served = node.node.server.served.external_torques
+        onsets = served.detector.onset_count
+        figures = diagnostics(node)
+    finally:
+        node.close()
+    # 0.8 s = 40 time constants of K_O = 50 1/s: the estimate is the push.
+    assert_allclose(np.array(out[EST].effort), external, 1e-6, 'the push')
+    assert onsets == 1, f'{onsets} contact onsets'
+    level, message, values = figures['external torques']
+    assert level == DiagnosticStatus.OK, message
+    assert values['restarts'] == '1' and int(values['samples_skipped_same_stamp']) == 0
+    level, message, values = figures['joint_states']
+    assert level == DiagnosticStatus.WARN and 'stamp 0' in message, message
+    assert int(values['samples_unstamped']) == 400
+    assert any('header stamp is 0' in line and 'receive time' in line
+               for line in warnings.lines), warnings.lines
 
 
 def test_an_identical_robot_description_changes_nothing(context):  # noqa: F811

@@ -142,10 +142,10 @@ def test_refusals_say_what_is_missing(context):
         response = trigger(node, 'estimate_payload')
         assert not response.success
         assert 'no joint_states with efforts' in response.message, response.message
-        unstamped = list(messages(simulated.tour(SIX_POSES[:3], t0=80.0)))
-        for msg in unstamped:
-            msg.header.stamp.sec, msg.header.stamp.nanosec = 0, 0
-        node.feed(unstamped)
+        frozen = list(messages(simulated.tour(SIX_POSES[:3], t0=80.0)))
+        for msg in frozen:  # a clock that stands still (stamp 0 would be the receive time)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = 80, 0
+        node.feed(frozen)
         response = trigger(node, 'estimate_payload')
         assert not response.success
         assert 'header stamps do not advance' in response.message, response.message

@@ -71,7 +71,7 @@ def test_line_count_with_the_payload_features(context):  # noqa: F811
             harness.subscribed[CAPACITY] = True
             names = list(harness.model.joint_names)
             n = len(names)
-            msgs = [with_efforts(names, q, qd, rng.uniform(-1, 1, n), (k, 0))
+            msgs = [with_efforts(names, q, qd, rng.uniform(-1, 1, n), (k + 1, 0))
                     for k, (q, qd) in enumerate(within_limits(harness.model, rng, 5,
                                                               harness.friction))]
             for msg in msgs[:3]:
