@@ -121,7 +121,7 @@ class Sample:
         self._wrench = None
 
     def time(self) -> tuple[int, int]:
-        """Return the time (sec, nanosec) the estimators integrate over (:func:`stamp_time`).
+        """Return the (sec, nanosec) the estimators integrate over: see :func:`stamp_time`.
 
         :attr:`unstamped` then says whether it is the receive time.
         """
