@@ -367,9 +367,34 @@ def main(argv=None):
         return _plot(args, os.path.join(tmp, 'recording.npz'))
 
 
+class Interrupts:
+    """While entered, a Ctrl-C raises KeyboardInterrupt and is remembered.
+
+    Matplotlib can turn a KeyboardInterrupt raised inside its drawing into another error
+    (a ValueError of a half-built transform); :attr:`seen` still tells it was the Ctrl-C.
+    """
+
+    def __init__(self):
+        self.seen = False
+        self._previous = None
+
+    def _on_signal(self, signum, frame):
+        self.seen = True
+        raise KeyboardInterrupt
+
+    def __enter__(self):
+        self._previous = signal.signal(signal.SIGINT, self._on_signal)
+        return self
+
+    def __exit__(self, *exc):
+        signal.signal(signal.SIGINT, self._previous)
+        return False
+
+
 def _plot(args, temporary):
     output = args.output
     path = None
+    interrupts = Interrupts()
     try:
         if args.from_recording:
             data = load_recording(args.from_recording)
@@ -381,12 +406,16 @@ def _plot(args, temporary):
             data = load_recording(path)
         else:
             data = offline_data(args)
-        if args.scenario == 'push':
-            push.write_png(data, output)
-        else:
-            write_png(data, output)
-    except (DynamicsError, RecordingError, OSError, KeyboardInterrupt) as err:
-        interrupted = isinstance(err, KeyboardInterrupt)
+        with interrupts:
+            if args.scenario == 'push':
+                push.write_png(data, output)
+            else:
+                write_png(data, output)
+    except (KeyboardInterrupt, Exception) as err:  # noqa: B902 - the rest is re-raised
+        interrupted = isinstance(err, KeyboardInterrupt) or interrupts.seen
+        if not interrupted and \
+                not isinstance(err, (DynamicsError, RecordingError, OSError)):
+            raise
         if interrupted:
             what = 'interrupted: no PNG written'
         elif isinstance(err, OSError):  # from writing the PNG: the rest raises its own

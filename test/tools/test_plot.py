@@ -22,6 +22,7 @@ sum to tau both in the data and in the lines actually drawn.
 """
 
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -226,3 +227,44 @@ def test_a_missing_png_directory_is_made():
         output = os.path.join(tmp, 'new', 'deeper', 'x.png')
         assert plot.main(['--duration', '1', '--rate', '20', '--output', output]) == 0
         assert os.path.getsize(output) > 10_000
+
+
+@pytest.mark.parametrize('raised', [KeyboardInterrupt, ValueError])
+def test_ctrl_c_while_drawing_keeps_the_recording(tmp_path, capsys, monkeypatch, panda,
+                                                  raised):
+    """A Ctrl-C during the drawing, even one matplotlib turns into another error (a
+    ValueError of a half-built transform): one line, exit 1, the recording kept."""
+    def recorded(seconds, node, output, timeout):
+        synthetic_recording(output, panda)
+        return False
+
+    def drawing(data, output):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)  # the tool's handler raises here
+        except KeyboardInterrupt:
+            if raised is KeyboardInterrupt:
+                raise
+            raise ValueError('Invalid affine transformation matrix') from None
+    monkeypatch.setattr(plot, 'record', recorded)
+    monkeypatch.setattr(plot, 'write_png', drawing)
+    previous = signal.getsignal(signal.SIGINT)
+    code = plot.main(['--record', '2', '--output', str(tmp_path / 'x.png')])
+    assert signal.getsignal(signal.SIGINT) is previous, 'the handler is restored'
+    err = capsys.readouterr().err
+    assert code == 1 and err.count('\n') == 1, err
+    assert err.startswith('dynamics_plot: interrupted: no PNG written; the recording is '
+                          'kept in '), err
+    kept = err.strip().rsplit(' ', 1)[1]
+    try:
+        assert plot.load_recording(kept)['t'].size > 100
+    finally:
+        os.remove(kept)
+
+
+def test_an_error_while_drawing_without_a_ctrl_c_is_not_hidden(tmp_path, monkeypatch):
+    """Only an interrupt is read as one: another drawing error still raises."""
+    def drawing(data, output):
+        raise ValueError('a bug')
+    monkeypatch.setattr(plot, 'write_png', drawing)
+    with pytest.raises(ValueError, match='a bug'):
+        plot.main(['--duration', '1', '--rate', '20', '--output', str(tmp_path / 'x.png')])
