@@ -297,7 +297,7 @@ def parse_args(argv):
                         'never)')
     args = parser.parse_args(argv)
     if args.count < 0:
-        parser.error('--count must be >= 0')
+        parser.error(f'argument --count: {args.count} must be >= 0')
     return args
 
 

@@ -89,6 +89,10 @@ def file_to_write(suffix: str, new_directories: bool = False) -> Callable[[str],
     existing file must be writable.
     """
     def check(text: str) -> str:
+        if os.path.isdir(text) or text.endswith(os.sep):
+            example = os.path.join(text, 'name' + suffix)
+            raise argparse.ArgumentTypeError(
+                f'{text} is a directory: name a file in it, e.g. {example}')
         path = text if text.endswith(suffix) else text + suffix
         directory = os.path.dirname(os.path.abspath(path))
         if os.path.isdir(path):

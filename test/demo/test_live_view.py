@@ -103,7 +103,7 @@ def test_a_node_that_stops_is_marked_stale_with_its_age_then_waited_for(view):
     (['--refresh', '0'], "argument --refresh: '0' must be between 0.01 and 100 Hz"),
     (['--window', 'inf'], "argument --window: 'inf' is not a finite number"),
     (['--window', '1e308'], "argument --window: '1e308' must be between 0.01 and 60 s"),
-    (['--count', '-1'], '--count must be >= 0'),
+    (['--count', '-1'], 'argument --count: -1 must be >= 0'),
 ])
 def test_bad_arguments_are_argparse_errors(capsys, arguments, needle):
     """Exit 2 with argparse's error line, before any node or timer is made."""

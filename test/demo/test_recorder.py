@@ -49,6 +49,8 @@ def node_name(what):
     (['--output', '{tmp}/missing/run.npz'], 'directory {tmp}/missing does not exist'),
     (['--output', '/proc/run.npz'], 'cannot write into /proc'),
     (['--output', '{tmp}/taken'], '{tmp}/taken.npz is a directory'),
+    (['--output', '{tmp}'], '{tmp} is a directory: name a file in it, e.g. {tmp}/name.npz'),
+    (['--output', '.'], '. is a directory: name a file in it'),
     (['--node', 'bad!name'], "'bad!name' is not a valid ROS name"),
     (['--node', '/right//dynamics_node'], 'is not a valid ROS name'),
     (['--duration', 'nan'], "'nan' is not a finite number"),
