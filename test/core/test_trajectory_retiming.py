@@ -136,12 +136,22 @@ def on_path(traj, retimed, tolerance=1e-3):
         assert gap <= tolerance, f'{q} is {gap} rad from the path'
 
 
-def within(model, friction, retimed, limits, vmax):
-    """Assert every retimed point is within the effort and velocity limits (seed's route)."""
+def within(model, friction, retimed, limits, vmax, between=25):
+    """Assert every retimed point is within the effort and velocity limits (seed's route),
+    and so is the quintic joint_trajectory_controller runs between them (scipy's, at
+    ``between`` instants of each segment)."""
     for i in range(retimed.points):
         tau = model.compute(retimed.q[i], retimed.qd[i], retimed.qdd[i], friction=friction).tau
         assert (np.abs(tau) <= limits * (1 + 1e-12)).all(), (i, np.abs(tau) / limits)
     assert (np.abs(retimed.qd) <= vmax).all()
+    executed = reference_path(retimed)
+    fractions = np.arange(1, between + 1) / (between + 1)
+    t = (retimed.t[:-1, None] + np.diff(retimed.t)[:, None] * fractions).ravel()
+    q, qd, qdd = executed(t), executed.derivative()(t), executed.derivative(2)(t)
+    for i in range(t.size):
+        tau = model.compute(q[i], qd[i], qdd[i], friction=friction).tau
+        assert (np.abs(tau) <= limits).all(), (t[i], np.abs(tau) / limits)
+    assert (np.abs(qd) <= vmax).all(), np.max(np.abs(qd) / vmax)
 
 
 @pytest.mark.filterwarnings("ignore:The problem includes expressions that don't support CPP")

@@ -200,6 +200,8 @@ def test_outputs_only_while_subscribed(node):
 @pytest.mark.parametrize('change, expected', [
     (lambda m: m.joint_names.__setitem__(1, 'panda_joint1'), "'panda_joint1' appears twice"),
     (lambda m: m.points[3].velocities.pop(), 'point 3: velocities has 7 entries for 8'),
+    (lambda m: [setattr(p, 'accelerations', []) for p in m.points],
+     'point 0: accelerations has 0 entries for 8 joint_names'),
     (lambda m: m.points[5].accelerations.__setitem__(2, float('inf')),
      "point 5: accelerations of 'panda_joint6' is not finite"),
     (lambda m: setattr(m.points[7], 'time_from_start', m.points[6].time_from_start),

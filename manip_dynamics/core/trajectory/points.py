@@ -174,6 +174,10 @@ def _gathered(label: str, values: PointValues, count: int, width: int,
                                       f'{width} joint_names', point=i)
         array = np.array(rows, dtype=float).reshape(count, width)
     elif array.shape != (count, width):
+        if array.ndim == 2 and array.shape[0] == count and count:
+            # Every point has the same, wrong number of entries: name the first.
+            raise TrajectoryError(f'point 0: {label} has {array.shape[1]} entries for '
+                                  f'{width} joint_names', point=0)
         raise TrajectoryError(f'{label}: shape {array.shape}, expected ({count}, {width})')
     out = np.asarray(array, dtype=float)[:, idx]
     finite = np.isfinite(out)

@@ -36,8 +36,10 @@ limits bound sd^2 <= (v_max / |p'|)^2, and ``no_faster_than_planned`` bounds sd 
 The solution (sd^2 linear in s on each grid stage, constant sdd) is then sampled on the
 path at every input point and every grid point, checked there, between them and on both
 sides of each grid point against the exact efforts (:mod:`~manip_dynamics.core.trajectory.fit`)
-and velocity limits, and the remaining overshoot closed by a uniform stretch of the
-retimed trajectory. The points handed out lie on p(s) and are exactly the ones checked.
+and velocity limits; so is the quintic joint_trajectory_controller interpolates between
+those points, which departs from the profile where sdd jumps; and the remaining overshoot
+is closed by a uniform stretch of the retimed trajectory. The points handed out lie on
+p(s) and are exactly the ones checked.
 """
 
 import dataclasses
@@ -77,6 +79,10 @@ REFINE_POINTS = 200
 #: The residual stretch is searched in steps of this share, this many (then time_scale).
 STRETCH_STEP = 1e-3
 STRETCH_STEPS = 60
+#: Instants checked inside each segment of the executed quintic between output points,
+#: and the relative margin their efforts and speeds keep, for its maximum between them.
+BETWEEN = 16
+BETWEEN_MARGIN = 1e-3
 #: The solves stop early once sd changes by less than this share between two.
 SOLVE_TOLERANCE = 1e-3
 #: Fewest and most grid points of the TOPP-RA discretization.
@@ -385,14 +391,21 @@ def time_optimal(dynamics: PathDynamics, trajectory: Trajectory,
         solves += more
         if found is None:
             break
-        try:
-            checked, over = _checked(dynamics, normal, trajectory.t[0], path,
-                                     _Profile(gridpoints, found), vmax, solves,
-                                     between_chunks)
-        except RetimingError:
-            if uniform is None and result is None:
-                raise
+        # Two ways of handing out qdd at the grid points; the faster that checks.
+        candidates = []
+        refused: Optional[RetimingError] = None
+        for mean_at_grid in (False, True):
+            try:
+                candidates.append(_checked(dynamics, normal, trajectory.t[0], path,
+                                           _Profile(gridpoints, found), vmax, solves,
+                                           between_chunks, mean_at_grid))
+            except RetimingError as err:
+                refused = err
+        if not candidates:
+            if uniform is None and result is None and refused is not None:
+                raise refused
             break
+        checked, over = min(candidates, key=lambda c: c[0].duration)
         if result is None or checked.duration < result.duration:
             result = checked
         if checked.stretch <= REFINE_ABOVE or over.size == 0 or refinement == REFINEMENTS:
@@ -464,11 +477,13 @@ def _uniform(dynamics: PathDynamics, trajectory: Trajectory, split: EffortSplit,
 
 def _checked(dynamics: PathDynamics, normal: Trajectory, t0: float, path: HermitePath,
              profile: _Profile, vmax: NDArray[np.float64], solves: int,
-             between_chunks: Optional[Callable[[], None]]) \
+             between_chunks: Optional[Callable[[], None]], mean_at_grid: bool = False) \
         -> Tuple[Retimed, NDArray[np.float64]]:
     """Sample the profile densely, stretch it until every sample fits.
 
     ``normal`` is the input on s in [0, 1]; the points start at the input's first time t0.
+    At an inner grid point the output's qdd is the next stage's, or with ``mean_at_grid``
+    the mean of both stages'.
 
     Returns:
         (the :class:`Retimed` points, the s of the samples over a limit before the stretch,
@@ -492,43 +507,86 @@ def _checked(dynamics: PathDynamics, normal: Trajectory, t0: float, path: Hermit
     p, ps, pss = path(s_all, 0), path(s_all, 1), path(s_all, 2)
     qd = ps * sd[:, None]
     qdd = ps * sdd[:, None] + pss * (sd * sd)[:, None]
+    # What joint_trajectory_controller executes between two output points: the quintic
+    # through both points' q, qd and qdd, which leaves the profile where sdd jumps (at a
+    # grid point the output carries the next stage's qdd). Checked too, at BETWEEN
+    # instants of each segment; a uniform stretch of the points stretches it alike.
+    count = s_out.size
+    if mean_at_grid:
+        # The output's qdd at an inner grid point: the mean of both stages' (tau is affine
+        # in sdd there, so it fits where both do), which the quintic may follow better.
+        at_grid = np.flatnonzero(np.isin(s_out, inner))
+        left = count + middle.size + np.searchsorted(inner, s_out[at_grid])
+        qdd[at_grid] = 0.5 * (qdd[at_grid] + qdd[left])
+    executed = HermitePath(Trajectory(dynamics.joints, t[:count], p[:count], qd[:count],
+                                      qdd[:count]))
+    fractions = np.arange(1, BETWEEN + 1) / (BETWEEN + 1)
+    t_between = (t[:count - 1, None] + np.diff(t[:count])[:, None] * fractions).ravel()
+    s_between = (s_out[:-1, None] + np.diff(s_out)[:, None] * fractions).ravel()
+    s_all = np.concatenate([s_all, s_between])
+    t = np.concatenate([t, t_between])
+    p = np.concatenate([p, executed(t_between, 0)])
+    qd = np.concatenate([qd, executed(t_between, 1)])
+    qdd = np.concatenate([qdd, executed(t_between, 2)])
     dense = Trajectory(dynamics.joints, t, p, qd, qdd)
     split = dynamics.split(dense, between_chunks)
     limits = dynamics.effort_limits
+    # The quintic's samples stand for its maximum between them: checked with a margin.
+    profiled = s_all.size - s_between.size
+    shares = np.ones(s_all.size)
+    shares[profiled:] = 1.0 + BETWEEN_MARGIN
     limited = np.isfinite(vmax)
     speeds = np.abs(qd[:, limited]) / vmax[limited] if limited.any() else np.zeros((t.size, 1))
+    speeds = speeds * shares[:, None]
     k_v = float(np.max(speeds))
-    ratios = fit.limit_ratios(split.efforts(), limits)
+    ratios = fit.limit_ratios(split.efforts(), limits) * shares[:, None]
     worst = np.maximum(np.max(ratios, axis=1), np.max(speeds, axis=1))
     over = s_all[np.argsort(-worst)[:int(np.count_nonzero(worst > 1.0))]]
-    # The smallest stretch (in steps of STRETCH_STEP) at which every sample fits; failing
-    # that, the time scale, from which on every stretch fits.
     start = k_v * (1.0 + fit.MARGIN) if k_v > 1.0 else 1.0
-    stretch: Optional[float] = None
-    efforts: Optional[NDArray[np.float64]] = None
-    for step in range(STRETCH_STEPS):
-        k = start * (1.0 + STRETCH_STEP) ** step
-        trial = split.efforts(k)
-        if (fit.limit_ratios(trial, limits) <= 1.0).all():
-            stretch, efforts = k, trial
-            break
-    if stretch is None:
-        scale = fit.time_scale(split, limits)
-        if math.isinf(scale.k):
-            raise RetimingError('no retiming of this path fits: gravity, Coulomb friction and '
-                                f'payload alone exceed the limit of '
-                                f'{dynamics.joints[scale.joint]} on it')
-        try:
-            stretch, efforts = fit.fitted_efforts(split, limits, max(scale.k, start))
-        except ValueError as err:
-            raise RetimingError(f'the retimed trajectory does not check within the limits: '
-                                f'{err}') from None
-    # Set by the search or by fitted_efforts (which raises when it finds none).
-    assert stretch is not None and efforts is not None
-    count = s_out.size
+    stretch = _residual_stretch(dynamics, split, shares, profiled, start)
+    efforts = split.efforts(stretch)
     points = Trajectory(dynamics.joints, t0 + stretch * t[:count], p[:count],
                         qd[:count] / stretch, qdd[:count] / (stretch * stretch))
     if limited.any() and (np.abs(points.qd[:, limited]) > vmax[limited]).any():
         raise RetimingError('the retimed trajectory does not check within the velocity '
                             'limits')
     return Retimed(points, efforts[:count], points.duration, stretch, solves, 'topp-ra'), over
+
+
+def _residual_stretch(dynamics: PathDynamics, split: EffortSplit, shares: NDArray[np.float64],
+                      profiled: int, start: float) -> float:
+    """Return the smallest stretch >= start at which every sample of ``split`` fits.
+
+    Searched in steps of STRETCH_STEP; failing that, the time scale, from which on every
+    stretch fits. Sample i's efforts count ``shares[i]`` times (the quintic's samples, from
+    ``profiled`` on, with their margin).
+    """
+    limits = dynamics.effort_limits
+    for step in range(STRETCH_STEPS):
+        k = start * (1.0 + STRETCH_STEP) ** step
+        if (fit.limit_ratios(split.efforts(k), limits) * shares[:, None] <= 1.0).all():
+            return k
+    # The profile's samples against the limits, the quintic's against limits less the margin.
+    parts = [(_rows(split, slice(0, profiled)), limits),
+             (_rows(split, slice(profiled, None)), limits / (1.0 + BETWEEN_MARGIN))]
+    stretch = start
+    for part, bound in parts:
+        scale = fit.time_scale(part, bound)
+        if math.isinf(scale.k):
+            raise RetimingError('no retiming of this path fits: gravity, Coulomb friction and '
+                                f'payload alone exceed the limit of '
+                                f'{dynamics.joints[scale.joint]} on it')
+        stretch = max(stretch, scale.k)
+    try:
+        for part, bound in parts + parts[:1]:  # the first again if the second raised k
+            stretch = fit.fitted_efforts(part, bound, stretch)[0]
+    except ValueError as err:
+        raise RetimingError(f'the retimed trajectory does not check within the limits: '
+                            f'{err}') from None
+    return stretch
+
+
+def _rows(split: EffortSplit, rows: slice) -> EffortSplit:
+    """Return the split of some samples only."""
+    return dataclasses.replace(split, gravity=split.gravity[rows],
+                               inertial=split.inertial[rows], qd=split.qd[rows])
