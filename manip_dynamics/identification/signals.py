@@ -203,7 +203,7 @@ class ZeroPhaseDecimator:
             self._segment_open = True
             self.segments += 1
             self._t0 = float(t[0])
-            self._raw = (t[:1], values[:1])
+            self._raw = (t[:0], values[:0])  # a segment's first push brings its first sample
             self._next = 0
             self._buffer: List[NDArray[np.float64]] = []
             self._buffered = 0

@@ -79,6 +79,25 @@ def test_jitter_is_removed_and_gaps_split_segments():
     assert np.abs(out.q - exact).max() < 1e-3
 
 
+def test_a_segment_whose_first_push_is_one_sample():
+    """A gap that ends at a reader block's last message: the new segment's first push
+    holds one sample. It is filtered like any other segment, nothing is NaN."""
+    t, q, qd, tau = signals(30000, position_noise=1e-5)
+    keep = np.ones(t.size, dtype=bool)
+    keep[15000:15100] = False  # a 100 ms gap
+    t, q, qd, tau = t[keep], q[keep], qd[keep], tau[keep]
+    after = 15000  # the first sample after the gap
+    decimator = ZeroPhaseDecimator(2, RATE, FilterSettings(), np.sign)
+    for a, b in ((0, after), (after, after + 1), (after + 1, t.size)):
+        decimator.push(t[a:b], q[a:b], qd[a:b], tau[a:b])
+    out = decimator.finish()
+    assert out.segments == 2 and len(out.gaps) == 1
+    for name in ('q', 'qd', 'qdd', 'tau', 'sgn'):
+        assert np.isfinite(getattr(out, name)).all(), name
+    exact = np.sin(np.outer(out.t, [1.3, 2.9]))
+    assert np.abs(out.q - exact).max() < 1e-3
+
+
 def test_positions_only():
     """Without velocities, qd and qdd are derivatives of the filtered position."""
     t, q, _, tau = signals(20000, position_noise=1e-5)
