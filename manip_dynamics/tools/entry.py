@@ -22,7 +22,11 @@ SciPy's) is told to use one thread; that has to happen before NumPy is imported.
 """
 
 import os
+import signal
 import sys
+from types import FrameType
+from typing import Callable
+from typing import Optional
 
 
 def _single_threaded_blas() -> None:
@@ -31,18 +35,39 @@ def _single_threaded_blas() -> None:
             os.environ.setdefault(name, '1')
 
 
+def _interrupt(signum: int, frame: Optional[FrameType]) -> None:
+    raise KeyboardInterrupt
+
+
+def _run(prog: str, main: Callable[[], Callable[[], int]]) -> int:
+    """Run a tool's main: SIGTERM stops it as Ctrl-C does (its temporary files removed).
+
+    A Ctrl-C while the tool's modules load (seconds: Pinocchio, SciPy, cvxpy) is one line
+    too; the tools handle it themselves from then on.
+    """
+    _single_threaded_blas()
+    signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        return main()()
+    except KeyboardInterrupt:
+        print(f'{prog}: interrupted; nothing written', file=sys.stderr)
+        return 130
+
+
 def identify() -> int:
     """Run dynamics_identify."""
-    _single_threaded_blas()
-    from manip_dynamics.tools.identify import main
-    return main()
+    def load() -> Callable[[], int]:
+        from manip_dynamics.tools.identify import main
+        return main
+    return _run('dynamics_identify', load)
 
 
 def excitation() -> int:
     """Run dynamics_excitation."""
-    _single_threaded_blas()
-    from manip_dynamics.tools.excitation import main
-    return main()
+    def load() -> Callable[[], int]:
+        from manip_dynamics.tools.excitation import main
+        return main
+    return _run('dynamics_excitation', load)
 
 
 if __name__ == '__main__':

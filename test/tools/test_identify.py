@@ -28,8 +28,10 @@ import io
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
+import time
 import types
 import xml.etree.ElementTree as ElementTree
 
@@ -333,3 +335,47 @@ def test_console_script_exit_code_and_no_traceback(tmp_path):
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and done.stdout == ''
     assert done.stderr.count('\n') == 1 and 'not a rosbag2' in done.stderr
+
+
+def handles_sigterm(pid):
+    """Say whether process ``pid`` has a SIGTERM handler of its own (Linux /proc)."""
+    try:
+        with open(f'/proc/{pid}/status', encoding='ascii') as stream:
+            caught = next(line for line in stream if line.startswith('SigCgt:'))
+    except (OSError, StopIteration):
+        return False
+    return bool(int(caught.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_stops_the_console_script_with_one_line(result, tmp_path, sig):
+    """Ctrl-C or SIGTERM, while its modules load or while it works: exit 130, one line,
+    no traceback, nothing left beside OUT."""
+    script = os.path.join(os.path.dirname(sys.executable), 'dynamics_identify')
+    tool = subprocess.Popen([script, '--params-file', data.PANDA, '--bag', str(result.bag),
+                             '--output-dir', str(tmp_path / 'out')],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30.0
+        while not handles_sigterm(tool.pid) and time.monotonic() < deadline:
+            time.sleep(0.01)  # the interpreter starts; then the tool's handler is set
+        tool.send_signal(sig)
+        stdout, stderr = tool.communicate(timeout=60)
+    finally:
+        if tool.poll() is None:
+            tool.kill()
+            tool.wait()
+    assert tool.returncode == 130, (stdout, stderr)
+    assert stderr == 'dynamics_identify: interrupted; nothing written\n', stderr
+    assert os.listdir(tmp_path) == []
+
+
+def test_an_interrupt_while_writing_leaves_nothing_beside_out(result, tmp_path, monkeypatch):
+    """The files are written into a temporary directory beside OUT, removed on a Ctrl-C."""
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(identify, 'figure', interrupted)
+    code, stdout, stderr = run('--params-file', data.PANDA, '--bag', result.bag,
+                               '--output-dir', tmp_path / 'out')
+    assert code == 130 and stderr == 'dynamics_identify: interrupted; nothing written\n'
+    assert os.listdir(tmp_path) == []
