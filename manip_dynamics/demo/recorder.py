@@ -17,8 +17,7 @@
 
 Records ``<node>/torques``, ``gravity_torques``, ``coriolis_torques``,
 ``friction_torques``, ``external_torques``, ``energy`` and ``inertia_matrix``
-for ``--duration`` seconds (once every topic is matched and ``~/torques``
-flows) and writes
+for ``--duration`` seconds (once every topic has delivered a message) and writes
 one row per sample, in stamp order:
 
 * ``t`` [s] (stamp minus the first stamp), ``stamp`` [s], ``joint_names``,
@@ -210,18 +209,21 @@ def assemble(received, node=''):
 def record(node, duration, timeout, stopped=lambda: False):
     """Record ``duration`` seconds of the node's outputs; return :func:`assemble`'s result.
 
-    Waits up to ``timeout`` seconds for every topic to be matched and a first
-    ``~/torques`` to arrive, then records from there. ``stopped()`` turning true (a
+    Waits up to ``timeout`` seconds for a first message on every topic (the node builds
+    an output only once it has matched its subscriber, which it may see later than the
+    recorder sees its publisher), then records from there. ``stopped()`` turning true (a
     SIGINT/SIGTERM, see :func:`main`) ends the recording early and keeps what was
     received.
     """
     deadline = time.monotonic() + timeout
-    while not (node.matched() and node.received['torques']):
+    while not (node.matched() and all(node.received.values())):
         if stopped():
             raise RecordError('stopped before the recording started: nothing recorded')
         if time.monotonic() > deadline:
-            state = 'no ~/torques message' if node.matched() else 'no publisher of its topics'
-            raise RecordError(f'{state} on {node.watched} within {timeout:g} s: is '
+            silent = [f'~/{name}' for name, store in node.received.items() if not store]
+            state = f'no message on {", ".join(silent)}' if node.matched() else \
+                'no publisher of its topics'
+            raise RecordError(f'{state} of {node.watched} within {timeout:g} s: is '
                               'dynamics_node running and joint_states published?')
         rclpy.spin_once(node, timeout_sec=0.05)
     # Samples from before every topic was matched would lack some of their terms.
