@@ -115,7 +115,7 @@ class Recording:
         bag: The :class:`JointStateBag` read.
         samples: The filtered, decimated samples (within start/end).
         raw: Number of joint-state samples read.
-        span: Time from the first to the last sample read [s].
+        span: Time from the first to the last sample used [s] (within start/end).
     """
 
     bag: JointStateBag
@@ -133,19 +133,22 @@ def read_recording(path: str, topic: str, regressor: Regressor, settings: Filter
     """
     bag = JointStateBag(path, topic, regressor.joint_names)
     decimator: Optional[ZeroPhaseDecimator] = None
-    raw, first, last = 0, None, 0.0
+    raw = 0
+    first_kept: Optional[float] = None
+    last_kept = 0.0
     for block in bag.blocks():
         if block.t.size == 0:
             continue
-        if first is None:
-            first = float(block.t[0])
-        last = float(block.t[-1])
         keep = np.ones(block.t.size, dtype=bool)
         if start is not None:
             keep &= block.t >= start
         if end is not None:
             keep &= block.t <= end
         raw += int(np.count_nonzero(keep))
+        if keep.any():
+            kept = block.t[keep]
+            first_kept = float(kept[0]) if first_kept is None else first_kept
+            last_kept = float(kept[-1])
         if decimator is None:
             steps = np.diff(block.t[keep])
             steps = steps[steps > 0.0]
@@ -161,7 +164,7 @@ def read_recording(path: str, topic: str, regressor: Regressor, settings: Filter
     if decimator is None:
         raise IdentificationError(f'bag {path}: too few samples on {topic}'
                                   + (' between --start and --end' if raw == 0 else ''))
-    return Recording(bag, decimator.finish(), raw, last - (first or 0.0))
+    return Recording(bag, decimator.finish(), raw, last_kept - (first_kept or 0.0))
 
 
 @dataclasses.dataclass

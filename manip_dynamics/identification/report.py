@@ -231,6 +231,8 @@ def markdown(identification: Identification, command: str, inputs: Dict[str, str
     lines += ['## Files and versions', '']
     lines += _table(('file', 'sha256'), [(f'`{k}`', v) for k, v in
                                          list(inputs.items()) + list(outputs.items())])
+    lines += ['', "A bag's sha256 is that of its files read in order: a directory's "
+              'metadata.yaml, then its storage files.']
     lines += ['', ', '.join(f'{k} {v}' for k, v in versions().items()), '']
     return '\n'.join(lines)
 

@@ -123,8 +123,16 @@ def _prepare(out: str) -> str:
         raise IdentificationError(f'--output-dir {out}: cannot be written ({err})') from None
 
 
+def check_writable(out: str) -> None:
+    """Refuse an OUT that cannot be written, before the work: a trial directory beside it."""
+    shutil.rmtree(_prepare(out), ignore_errors=True)
+
+
 def _replace(temporary: str, out: str) -> None:
     """Move the finished directory to OUT (an earlier result there is removed)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(temporary, 0o777 & ~umask)  # as a new directory would be, not mkdtemp's 0700
     old = None
     if os.path.exists(out):
         old = tempfile.mkdtemp(prefix=f'.{os.path.basename(out)}.old.',
@@ -182,7 +190,7 @@ def summary(identification: pipeline.Identification) -> str:
 def run(args: argparse.Namespace, command: str) -> int:
     """Identify and write OUT; return the exit code."""
     start = time.monotonic()
-    check_output_dir(args.output_dir)
+    check_writable(args.output_dir)
     try:
         config = load_config(args.params_file, args.node)
     except DynamicsError as err:

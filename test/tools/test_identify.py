@@ -239,7 +239,10 @@ def test_validation_bag_and_a_window(result, tmp_path):
     assert code == 0, stderr
     report = (out / 'report.md').read_text()
     assert f'Held out: the validation bag {other}' in report
-    assert '5001 joint-state samples used' in report  # 20 s at 250 Hz, both ends
+    assert '5001 joint-state samples used over 20.0 s' in report  # 250 Hz, both ends
+    umask = os.umask(0)
+    os.umask(umask)
+    assert os.stat(out).st_mode & 0o777 == 0o777 & ~umask, 'OUT as a new directory is'
 
 
 def error_of(*args):
