@@ -264,10 +264,10 @@ def test_launcher_live_view_recording_and_stop(tmp_path):
     """dynamics_demo: changing torques in the live view, a recording, then SIGINT stops all."""
     ns = namespace('demo')
     model = DynamicsModel.from_robot_name('panda')
-    # 200 Hz: the recorder subscribes to every output, ~15 topics; at the demo's 500 Hz a
-    # busy machine would leave it too little CPU to keep whole samples.
+    # 100 Hz: the recorder takes seven topics, one message per executor step; at the demo's
+    # 500 Hz a busy two-core machine leaves it too little CPU to keep whole samples.
     launcher = Tool(command('dynamics_demo') + ['--robot', 'panda', '--namespace', ns,
-                                                '--refresh', '5', '--rate', '200'])
+                                                '--refresh', '5', '--rate', '100'])
     try:
         def changing():
             found = tables(launcher.stdout())
@@ -295,7 +295,7 @@ def test_launcher_live_view_recording_and_stop(tmp_path):
 
     rate, latency, rows = found[-1]
     assert set(rows) == set(model.joint_names)
-    assert rate > 100.0, f'the node served only {rate} Hz'
+    assert rate > 50.0, f'the node served only {rate} Hz'
     assert 0.0 <= latency < 1000.0, f'latency {latency} ms'
     lower, upper = model.position_limits
     for _, _, rows in found:
@@ -307,7 +307,7 @@ def test_launcher_live_view_recording_and_stop(tmp_path):
 
     data = plot.load_recording(recording)
     assert data['joint_names'] == list(model.joint_names)
-    assert data['t'].size >= 100, f'{data["t"].size} samples in 1.5 s'
+    assert data['t'].size >= 50, f'{data["t"].size} samples in 1.5 s at 100 Hz'
     assert np.all(np.diff(data['t']) > 0)
     assert np.all((data['q'] > lower) & (data['q'] < upper))
     total = sum(data[key] for key, _, _ in plot.TERMS)
