@@ -72,7 +72,8 @@ from manip_dynamics.core.trajectory.points import Trajectory
 #: Times the TOPP-RA problem is solved with friction from the previous solution.
 SOLVES = 4
 #: A checked result stretched by more than this is solved again on a grid refined where
-#: the samples exceeded (at most REFINEMENTS times, REFINE_POINTS points added each).
+#: the profile's samples exceeded their limits by more than this share (at most
+#: REFINEMENTS times, REFINE_POINTS points added each).
 REFINE_ABOVE = 1.02
 REFINEMENTS = 2
 REFINE_POINTS = 200
@@ -83,6 +84,8 @@ STRETCH_STEPS = 60
 #: and the relative margin their efforts and speeds keep, for its maximum between them.
 BETWEEN = 16
 BETWEEN_MARGIN = 1e-3
+#: Instants checked inside a segment that lies within one grid stage.
+BETWEEN_SPARSE = 4
 #: The solves stop early once sd changes by less than this share between two.
 SOLVE_TOLERANCE = 1e-3
 #: Fewest and most grid points of the TOPP-RA discretization.
@@ -401,6 +404,8 @@ def time_optimal(dynamics: PathDynamics, trajectory: Trajectory,
                                            between_chunks, mean_at_grid))
             except RetimingError as err:
                 refused = err
+            if candidates and candidates[0][0].stretch <= 1.0 + BETWEEN_MARGIN:
+                break  # the quintic follows the profile: nothing to gain
         if not candidates:
             if uniform is None and result is None and refused is not None:
                 raise refused
@@ -520,9 +525,21 @@ def _checked(dynamics: PathDynamics, normal: Trajectory, t0: float, path: Hermit
         qdd[at_grid] = 0.5 * (qdd[at_grid] + qdd[left])
     executed = HermitePath(Trajectory(dynamics.joints, t[:count], p[:count], qd[:count],
                                       qdd[:count]))
-    fractions = np.arange(1, BETWEEN + 1) / (BETWEEN + 1)
-    t_between = (t[:count - 1, None] + np.diff(t[:count])[:, None] * fractions).ravel()
-    s_between = (s_out[:-1, None] + np.diff(s_out)[:, None] * fractions).ravel()
+    # Densely where a segment ends at an inner grid point (sdd jumps there), sparsely in
+    # the others, which lie inside one stage.
+    jumps = np.zeros(count - 1, dtype=bool)
+    at_inner = np.flatnonzero(np.isin(s_out, inner))
+    jumps[at_inner[at_inner < count - 1]] = True
+    jumps[at_inner[at_inner > 0] - 1] = True
+    t_parts, s_parts = [], []
+    for where, instants in ((jumps, BETWEEN), (~jumps, BETWEEN_SPARSE)):
+        fractions = np.arange(1, instants + 1) / (instants + 1)
+        index = np.flatnonzero(where)
+        t_parts.append((t[index, None] + (t[index + 1] - t[index])[:, None] * fractions)
+                       .ravel())
+        s_parts.append((s_out[index, None] + (s_out[index + 1] - s_out[index])[:, None]
+                        * fractions).ravel())
+    t_between, s_between = np.concatenate(t_parts), np.concatenate(s_parts)
     s_all = np.concatenate([s_all, s_between])
     t = np.concatenate([t, t_between])
     p = np.concatenate([p, executed(t_between, 0)])
@@ -540,8 +557,10 @@ def _checked(dynamics: PathDynamics, normal: Trajectory, t0: float, path: Hermit
     speeds = speeds * shares[:, None]
     k_v = float(np.max(speeds))
     ratios = fit.limit_ratios(split.efforts(), limits) * shares[:, None]
-    worst = np.maximum(np.max(ratios, axis=1), np.max(speeds, axis=1))
-    over = s_all[np.argsort(-worst)[:int(np.count_nonzero(worst > 1.0))]]
+    # Where the profile itself exceeds by more than REFINE_ABOVE, grid points may help
+    # (time_optimal refines there); the quintic's overshoot at sdd jumps they do not cure.
+    worst = np.maximum(np.max(ratios, axis=1), np.max(speeds, axis=1))[:profiled]
+    over = s_all[:profiled][np.argsort(-worst)[:int(np.count_nonzero(worst > REFINE_ABOVE))]]
     start = k_v * (1.0 + fit.MARGIN) if k_v > 1.0 else 1.0
     stretch = _residual_stretch(dynamics, split, shares, profiled, start)
     efforts = split.efforts(stretch)
@@ -557,15 +576,24 @@ def _residual_stretch(dynamics: PathDynamics, split: EffortSplit, shares: NDArra
                       profiled: int, start: float) -> float:
     """Return the smallest stretch >= start at which every sample of ``split`` fits.
 
-    Searched in steps of STRETCH_STEP; failing that, the time scale, from which on every
-    stretch fits. Sample i's efforts count ``shares[i]`` times (the quintic's samples, from
-    ``profiled`` on, with their margin).
+    Searched in steps of STRETCH_STEP (ten at a time, then one by one); failing that, the
+    time scale, from which on every stretch fits. Sample i's efforts count ``shares[i]``
+    times (the quintic's samples, from ``profiled`` on, with their margin).
     """
     limits = dynamics.effort_limits
-    for step in range(STRETCH_STEPS):
-        k = start * (1.0 + STRETCH_STEP) ** step
-        if (fit.limit_ratios(split.efforts(k), limits) * shares[:, None] <= 1.0).all():
-            return k
+
+    def fits(k: float) -> bool:
+        return bool((fit.limit_ratios(split.efforts(k), limits) * shares[:, None] <= 1.0).all())
+
+    # Steps of STRETCH_STEP, taken ten at a time, then one by one in the first ten that fit.
+    if fits(start):
+        return start
+    for coarse in range(10, STRETCH_STEPS + 1, 10):
+        if fits(start * (1.0 + STRETCH_STEP) ** coarse):
+            for step in range(coarse - 9, coarse + 1):
+                k = start * (1.0 + STRETCH_STEP) ** step
+                if fits(k):
+                    return k
     # The profile's samples against the limits, the quintic's against limits less the margin.
     parts = [(_rows(split, slice(0, profiled)), limits),
              (_rows(split, slice(profiled, None)), limits / (1.0 + BETWEEN_MARGIN))]
